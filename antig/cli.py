@@ -1,6 +1,7 @@
 """antig's command line: argument parsing, progress and exit codes; no physics.
 
-Exit codes: 0 success, 2 bad input (unknown file, key, unit or value), 1 unexpected
+Exit codes: 0 success, 2 bad input (unknown file, key, unit or value), 3 infeasible
+design problem (the smallest violation is reported), 4 solver failure, 1 unexpected
 failure. Commands: ``simulate``, ``validate``, ``walls``; ``solve`` and ``sensitivity``
 follow with the optimisation issues.
 """
@@ -18,6 +19,7 @@ EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
+EXIT_SOLVER_FAILURE = 4
 
 _EPILOG = """examples:
   antig simulate problems/ror-7g.toml --out out/ror-7g   simulate a problem
@@ -101,27 +103,34 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from .ocp.export import write_result
+    from .ocp.export import OUTPUT_FILES, prepare_out_dir, public_status, write_result
     from .ocp.solve import load_optimization_problem, solve_problem
 
     op = load_optimization_problem(args.problem, intervals=args.intervals)
+    # refuse to clobber before spending the solve
+    prepare_out_dir(args.out, args.force, OUTPUT_FILES)
     st = op.settings
-    print(f"antig solve: {op.problem.name} ({op.problem.profile.describe()}; {st.signal} >= "
-          f"{st.min_mmHg} mmHg; {st.bladders} bladders; {st.intervals} intervals)", flush=True)
-    res = solve_problem(op, verbose=args.verbose)
-    files = write_result(res, Path(args.out))
-    print(f"  status {res.status}; effort {res.effort_kPa2_s:.1f} kPa^2 s (standard valve "
-          f"{res.baselines['standard']['effort_kPa2_s']:.1f}, none 0); re-simulated min margin "
-          f"{res.min_margin_mmHg:.2f} mmHg at {res.t_min_margin_s:.2f} s (standard "
-          f"{res.baselines['standard']['min_margin_mmHg']:.2f}, none {res.baselines['none']['min_margin_mmHg']:.2f})")
+    say = (lambda *a, **k: None) if args.quiet else (lambda *a, **k: print(*a, **k, flush=True))
+    say(f"antig solve: {op.problem.name} ({op.problem.profile.describe()}; {st.signal} >= "
+        f"{st.min_mmHg} mmHg; {st.bladders} bladders; {st.intervals} intervals)")
+    res = solve_problem(op, verbose=not args.quiet)
+    files = write_result(res, Path(args.out), force=True)
+    status = public_status(res.status)
+    say(f"  status {status}; effort {res.effort_kPa2_s:.1f} kPa^2 s (standard valve "
+        f"{res.baselines['standard']['effort_kPa2_s']:.1f}, none 0); re-simulated min margin "
+        f"{res.min_margin_mmHg:.2f} mmHg at {res.t_min_margin_s:.2f} s (standard "
+        f"{res.baselines['standard']['min_margin_mmHg']:.2f}, none {res.baselines['none']['min_margin_mmHg']:.2f})")
     if res.violation:
-        print(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
-              f"{res.violation['t_max_violation_s']:.2f} s")
-    print(f"  IPOPT {res.solver['return_status']}, {res.solver['iterations']} iterations, "
-          f"{res.solver['solve_s']:.1f} s")
+        say(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
+            f"{res.violation['t_max_violation_s']:.2f} s")
+    say(f"  IPOPT {res.solver['return_status']}, {res.solver['iterations']} iterations, "
+        f"{res.solver['solve_s']:.1f} s")
     for p in files.values():
-        print(f"  wrote {p}")
-    return {"optimal": EXIT_OK, "infeasible": EXIT_INFEASIBLE}.get(res.status, EXIT_ERROR)
+        say(f"  wrote {p}")
+    if status == "failed":
+        print(f"antig solve: solver failure ({res.solver['return_status']}); files written to {args.out}",
+              file=sys.stderr)
+    return {"optimal": EXIT_OK, "infeasible": EXIT_INFEASIBLE}.get(status, EXIT_SOLVER_FAILURE)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -201,13 +210,14 @@ def build_parser() -> argparse.ArgumentParser:
             "[constraint], [objective], [solver]) that keeps the constrained pressure above its "
             "threshold at least effort (Radau collocation, IPOPT), re-simulate it and compare "
             "with no suit and the standard G-valve. Writes DIR/schedule.csv, result.json, "
-            "valve_table.csv, simulate.toml and solution.png. Exit 0 optimal, 3 infeasible "
-            "(smallest violation reported, files written), 2 bad input."
+            "valve_table.csv, trajectory.csv, summary.json, simulate.toml and solution.png. Exit 0 "
+            "optimal, 3 infeasible (smallest violation reported, files written), 2 bad input, 4 "
+            "solver failure."
         ),
         epilog=(
             "examples:\n"
             "  antig solve problems/ror-7g-optimize.toml --out out/solve\n"
-            "  antig solve problems/ror-7g-optimize.toml --out out/solve --intervals 60 --verbose\n"
+            "  antig solve problems/ror-7g-optimize.toml --out out/solve --intervals 60 --force --quiet\n"
             "  antig simulate out/solve/simulate.toml --out out/check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -216,7 +226,10 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
     solve.add_argument("--intervals", type=int, default=None, metavar="N",
                        help="collocation intervals (default: the file's [solver] intervals)")
-    solve.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
+    solve.add_argument("--quiet", action="store_true",
+                       help="print nothing but errors (default: a progress line per IPOPT iteration)")
+    solve.add_argument("--force", action="store_true",
+                       help="overwrite result files already in DIR (default: refuse, before solving)")
     solve.set_defaults(func=_cmd_solve)
 
     val = sub.add_parser(

@@ -71,9 +71,12 @@ class SuitSchedule:
 
 
 def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None) -> SuitSchedule:
-    """Read a suit schedule CSV: ``t_s`` then ``suit_<bladder>_kPa`` columns.
+    """Read a suit schedule CSV: ``t_s``, optionally ``gz``, then per-bladder pressures.
 
-    This is the format ``antig solve`` exports.
+    Pressure columns are ``suit_<bladder>_kPa`` or ``suit_<bladder>_psi`` (both may be
+    given, as ``antig solve`` exports them: they must then agree to 1e-4 kPa, the
+    exports' rounding). A ``gz`` column is informational and ignored (G comes from the
+    problem's profile).
 
     Parameters
     ----------
@@ -89,8 +92,9 @@ def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None) -> 
     Raises
     ------
     ValueError
-        For a missing file, a bad header, a non-numeric cell, non-increasing times or a
-        negative pressure; the message names the file and the line.
+        For a missing file, a bad header, a non-numeric cell, non-increasing times, a
+        negative pressure or kPa and psi columns that disagree; the message names the
+        file and the line.
     """
     path = Path(path)
     if not path.is_file():
@@ -102,15 +106,22 @@ def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None) -> 
         raise ValueError(f"{path}: empty suit schedule")
     head_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
     if header[0] != "t_s" or len(header) < 2:
-        raise ValueError(f"{path}: line {head_line}: header must be t_s,suit_<bladder>_kPa,... got {','.join(header)}")
-    names = []
-    for h in header[1:]:
-        if not (h.startswith("suit_") and h.endswith("_kPa")):
-            raise ValueError(f"{path}: line {head_line}: column {h!r} is not suit_<bladder>_kPa")
-        b = h[len("suit_"):-len("_kPa")]
+        raise ValueError(f"{path}: line {head_line}: header must be t_s[,gz],suit_<bladder>_kPa,... got {','.join(header)}")
+    columns: dict[str, dict[str, int]] = {}  # bladder -> unit -> column index
+    for j, h in enumerate(header[1:], start=1):
+        if h == "gz" and j == 1:
+            continue
+        unit = next((u for u in ("kPa", "psi") if h.startswith("suit_") and h.endswith("_" + u)), None)
+        if unit is None:
+            raise ValueError(f"{path}: line {head_line}: column {h!r} is not suit_<bladder>_kPa or suit_<bladder>_psi")
+        b = h[len("suit_"):-len(unit) - 1]
         if bladders is not None and b not in bladders:
             raise ValueError(f"{path}: line {head_line}: unknown bladder {b!r}; the model has {', '.join(bladders)}")
-        names.append(b)
+        if unit in columns.setdefault(b, {}):
+            raise ValueError(f"{path}: line {head_line}: column {h!r} appears twice")
+        columns[b][unit] = j
+    if not columns:
+        raise ValueError(f"{path}: line {head_line}: no suit_<bladder>_kPa column")
     data = []
     for lineno, r in rows[1:]:
         if len(r) != len(header):
@@ -121,17 +132,23 @@ def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None) -> 
             raise ValueError(f"{path}: line {lineno}: non-numeric cell in {r}") from None
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f"{path}: line {lineno}: non-finite value")
-        if any(v < 0 for v in vals[1:]):
-            raise ValueError(f"{path}: line {lineno}: negative suit pressure")
         if data and vals[0] <= data[-1][0]:
             raise ValueError(f"{path}: line {lineno}: time {vals[0]} s does not increase")
-        data.append(vals)
+        kpa = []
+        for b, cols in columns.items():
+            v = {u: (vals[j] if u == "kPa" else float(units.convert(vals[j], "psi", "kPa"))) for u, j in cols.items()}
+            if any(x < 0 for x in v.values()):
+                raise ValueError(f"{path}: line {lineno}: negative suit pressure")
+            if len(v) == 2 and abs(v["kPa"] - v["psi"]) > 1e-4 * max(1.0, v["kPa"]):
+                raise ValueError(f"{path}: line {lineno}: suit_{b}_kPa and suit_{b}_psi disagree")
+            kpa.append(v.get("kPa", v.get("psi")))
+        data.append([vals[0], *kpa])
     if len(data) < 2:
         raise ValueError(f"{path}: a schedule needs at least 2 rows")
     arr = np.array(data)
     profiles = {
         b: GProfile(arr[:, 0], units.convert(arr[:, k + 1], "kPa", "mmHg"), smooth_s=0.025, label=f"suit {b}")
-        for k, b in enumerate(names)
+        for k, b in enumerate(columns)
     }
     return SuitSchedule(profiles, str(path))
 

@@ -215,6 +215,23 @@ def test_suit_csv_roundtrip_and_simulation(tmp_path, dae, spec):
         assert np.abs(r[f"suit_{b}"][r.t < 1.0]).max() < 1e-6
 
 
+def test_suit_csv_export_format_gz_and_psi(tmp_path, spec):
+    """The format antig solve writes: t_s, gz, kPa columns, then the same in psi."""
+    # 1 psi = 6.894757 kPa (NIST SP 811, 6.894757e3 Pa), typed here independently of units.py
+    text = ("t_s,gz,suit_abdomen_kPa,suit_thigh_kPa,suit_abdomen_psi,suit_thigh_psi\n"
+            "0,1,0,0,0,0\n10,7,34.473785,20.684271,5,3\n30,7,34.473785,20.684271,5,3\n")
+    a = read_suit_csv(_write(tmp_path / "both.csv", text), tuple(spec.suit.bladders))
+    psi_only = ("t_s,suit_abdomen_psi,suit_thigh_psi\n0,0,0\n10,5,3\n30,5,3\n")
+    b = read_suit_csv(_write(tmp_path / "psi.csv", psi_only), tuple(spec.suit.bladders))
+    mmhg_per_psi = 51.714932  # 6894.757 Pa / 133.322387 Pa per mmHg
+    for sched in (a, b):
+        assert set(sched.bladders) == {"abdomen", "thigh"}
+        # 10 s after the last corner (400 smoothing widths): the piecewise-linear value; 1e-6
+        # relative covers the 8 digits typed above
+        assert float(sched.bladders["abdomen"](20.0)) == pytest.approx(5 * mmhg_per_psi, rel=1e-6)
+        assert float(sched.bladders["thigh"](20.0)) == pytest.approx(3 * mmhg_per_psi, rel=1e-6)
+
+
 def test_zero_schedule_equals_no_suit(tmp_path, dae, spec):
     path = _write(tmp_path / "zero.csv", "t_s,suit_abdomen_kPa,suit_thigh_kPa\n0,0,0\n30,0,0\n")
     sched = read_suit_csv(path, tuple(spec.suit.bladders))
@@ -235,6 +252,9 @@ BAD_CSVS = {
     "negative pressure": ("t_s,suit_thigh_kPa\n0,0\n1,-2\n2,3\n", 3),
     "non-numeric cell": ("t_s,suit_thigh_kPa\n0,0\n1,abc\n", 3),
     "ragged row": ("t_s,suit_thigh_kPa\n0,0\n1,2,3\n", 3),
+    "kPa and psi disagree": ("t_s,gz,suit_thigh_kPa,suit_thigh_psi\n0,1,0,0\n1,2,6.894757,1.1\n", 3),
+    "gz not first": ("t_s,suit_thigh_kPa,gz\n0,0,1\n1,1,2\n", 1),
+    "duplicate column": ("t_s,suit_thigh_kPa,suit_thigh_kPa\n0,0,0\n1,1,1\n", 1),
 }
 
 

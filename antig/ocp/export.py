@@ -1,24 +1,98 @@
 """Write an :class:`antig.ocp.solve.OptimizationResult` into a directory (atomically).
 
-Files: ``schedule.csv`` (t_s, suit_<bladder>_kPa for every bladder: the format
-``antig simulate --suit FILE.csv`` reads), ``result.json``, ``valve_table.csv`` (gz,
-suit_kPa: the optimal command against G during the onset, an APPROXIMATION: the schedule
-is a function of time, sampled where G(t) first reaches each G of the grid, so it carries
-the anticipation and lags of the optimum, not a G-valve law), ``simulate.toml`` (the
-simulation part of the problem with the schedule, for ``antig simulate``) and
-``solution.png``.
+Files (columns and fields are documented in ``docs/outputs.md``; a test checks the
+written files have exactly those):
+
+``schedule.csv``
+    ``t_s,gz``, then ``suit_<bladder>_kPa`` for every bladder, then the same in psi
+    (``suit_<bladder>_psi``): the optimal COMMAND on the control grid (the bladder model
+    adds the hardware delay and rate limit). ``antig simulate --suit FILE.csv`` reads it.
+``valve_table.csv``
+    ``gz,suit_<bladder>_kPa``: the schedule condensed into a G-to-pressure law a G-valve
+    can implement. The schedule is a function of time; the table takes the command at the
+    moment G(t) first reaches each G of the grid during the onset, made non-decreasing in
+    G (a valve law). What this costs is measured, not assumed: the table is re-simulated
+    as a valve law on the same profile, and its margin and effort are in ``result.json``
+    (``valve_table``).
+``trajectory.csv``, ``summary.json``
+    The re-simulation of the optimal schedule, as ``antig simulate`` writes them.
+``result.json``
+    Status, objective, constraint and margin, baselines, valve-table loss, solver
+    statistics, SHA-256 of the model and problem files, package versions.
+``simulate.toml``
+    The simulation part of the problem with ``schedule.csv`` as its suit (for
+    ``antig simulate``).
+``solution.png``
+    G, the schedule against the standard valve, pressures at eye/arch/brain level against
+    the threshold.
+
+Every file is written to a temporary name in the same directory and renamed into place,
+so a crash leaves either the previous file or the complete new one, never a half file.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
+import platform
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from .solve import OptimizationResult, dump_toml, simulation_part
+from .. import units
+from ..simulate import simulate
+from .solve import OptimizationResult, dump_toml, margin, schedule_from_knots, simulation_part
+from .transcription import effort_of
+
+__all__ = ["RESULT_FIELDS", "prepare_out_dir", "valve_table", "valve_table_check", "write_result",
+           "sha256_of", "package_versions", "public_status"]
+
+#: result.json's fields (top level and nested), as documented in docs/outputs.md
+RESULT_FIELDS = {
+    "": ["status", "problem", "objective", "objective_kind", "effort_kPa2_s", "constraint",
+         "bladders", "baselines", "valve_table", "violation", "solver", "files", "versions", "notes"],
+    "constraint": ["signal", "min_mmHg", "from_s", "above_g", "min_margin_mmHg", "t_min_margin_s"],
+    "baselines.none": ["objective", "effort_kPa2_s", "min_margin_mmHg", "t_min_margin_s"],
+    "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
+    "solver": ["name", "linear_solver", "transcription", "return_status", "iterations", "solve_time_s",
+               "build_time_s", "total_time_s", "n_variables", "n_constraints", "intervals", "backoff_mmHg"],
+    "files.model": ["path", "sha256"],
+    "versions": ["antig", "casadi", "numpy", "scipy", "python"],
+}
+
+
+def public_status(status: str) -> str:
+    """The status as result.json reports it: ``optimal``, ``infeasible`` or ``failed``."""
+    return status if status in ("optimal", "infeasible") else "failed"
+
+
+def prepare_out_dir(out_dir, force: bool = False, names=()) -> Path:
+    """Create ``out_dir``; refuse to overwrite result files in it unless ``force``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+    force : bool
+        Allow overwriting files already there.
+    names : iterable of str
+        The files about to be written; only these count as a clash.
+
+    Raises
+    ------
+    FileExistsError
+        If a file of ``names`` already exists and ``force`` is false (nothing is written).
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out}: exists and is not a directory")
+    clash = [n for n in names if (out / n).exists()]
+    if clash and not force:
+        raise FileExistsError(f"{out}: already holds {', '.join(clash)}; use --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -37,60 +111,172 @@ def _atomic_csv(path: Path, header: list[str], rows) -> None:
     os.replace(tmp, path)
 
 
+def sha256_of(path) -> str | None:
+    """Hex SHA-256 of a file's bytes (None when there is no file)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except (OSError, TypeError):
+        return None
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of antig, casadi, numpy, scipy and Python (for result files)."""
+    out = {}
+    for pkg in ("antig", "casadi", "numpy", "scipy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "unknown"
+    out["python"] = platform.python_version()
+    return out
+
+
 def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str], np.ndarray]:
-    """(header, rows) of the optimal command against G during the onset (see module notes)."""
+    """The optimal schedule as a G-to-pressure table (see the module notes).
+
+    Returns
+    -------
+    header : list of str
+        ``gz`` then ``suit_<bladder>_kPa`` for every bladder of the model.
+    rows : numpy.ndarray
+        One row per G of the grid (step ``step_g``, from the first multiple of the step
+        at or above the starting G to the peak G), pressures in kPa, non-decreasing in G.
+    """
     prof = res.problem.problem.profile
     t = np.linspace(res.t_knots[0], res.t_knots[-1], 20001)
     g = np.asarray(prof(t), dtype=float)
     k_peak = int(np.argmax(g))
     g_on, t_on = np.maximum.accumulate(g[: k_peak + 1]), t[: k_peak + 1]
-    grid = np.arange(np.ceil(g_on[0] / step_g) * step_g, g_on[-1] + 1e-9, step_g)
+    grid = np.arange(np.ceil(g_on[0] / step_g - 1e-9) * step_g, g_on[-1] + 1e-9, step_g)
     bl = list(res.commands_kPa)
-    shared = len({tuple(np.round(v, 12)) for v in res.commands_kPa.values()}) == 1
-    cols = ["suit_kPa"] if shared else [f"suit_{b}_kPa" for b in bl]
-    rows = []
-    for gv in grid:
-        i = int(np.searchsorted(g_on, gv - 1e-12))
-        i = min(i, len(t_on) - 1)
-        tv = t_on[i]
-        vals = [np.interp(tv, res.t_knots, res.commands_kPa[b]) for b in (bl[:1] if shared else bl)]
-        rows.append([gv, *vals])
-    return ["gz", *cols], np.array(rows)
+    idx = np.minimum(np.searchsorted(g_on, grid - 1e-12), len(t_on) - 1)
+    cols = [np.maximum.accumulate(np.interp(t_on[idx], res.t_knots, res.commands_kPa[b])) for b in bl]
+    return ["gz", *[f"suit_{b}_kPa" for b in bl]], np.column_stack([grid, *cols])
 
 
-def write_result(res: OptimizationResult, out_dir) -> dict[str, Path]:
-    """Write the result files into ``out_dir`` (created); returns their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def valve_table_check(res: OptimizationResult, header, rows) -> dict:
+    """Re-simulate the valve table as a G-valve law on the problem's profile.
+
+    The command of each bladder is table(G(t)) (linear between rows, held beyond them);
+    the model's bladder delay and rate limit act on it as on any command.
+
+    Returns
+    -------
+    dict
+        ``min_margin_mmHg``, ``t_min_margin_s``, ``effort_kPa2_s`` and ``loss_mmHg`` (the
+        optimal schedule's margin minus the table's: what condensing it into a valve law
+        costs).
+    """
+    prob, st = res.problem.problem, res.problem.settings
+    t = res.resim.t
+    g = np.asarray(prob.profile(t), dtype=float)
+    cmds = {h[len("suit_"):-len("_kPa")]: np.interp(g, rows[:, 0], rows[:, j], left=0.0)
+            for j, h in enumerate(header) if j > 0}
+    # the knots of the law in time: every re-simulation step (0.01 s) is fine enough
+    sched = schedule_from_knots(t, cmds, source="valve table")
+    r = simulate(res.resim.dae, prob.profile, suit=sched,
+                 pressure_breathing=prob.pressure_breathing, t_end=float(t[-1]), dt=float(t[1] - t[0]))
+    m, tm = margin(r, st)
+    bl = list(prob.model.suit.bladders)
+    eff = effort_of(t, np.vstack([cmds.get(b, np.zeros_like(t)) for b in bl]))
+    return {"min_margin_mmHg": m, "t_min_margin_s": tm, "effort_kPa2_s": eff,
+            "loss_mmHg": res.min_margin_mmHg - m}
+
+
+def _json_safe(obj):
+    """Plain JSON types; non-finite floats become null (JSON has no inf/nan)."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return _json_safe(obj.tolist())
+    return obj
+
+
+#: every file write_result writes (prepare_out_dir refuses to overwrite them without force)
+OUTPUT_FILES = ("schedule.csv", "valve_table.csv", "trajectory.csv", "summary.json", "result.json",
+                "simulate.toml", "solution.png")
+
+
+def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
+    """result.json's content (see :data:`RESULT_FIELDS` and docs/outputs.md)."""
+    prob, st = res.problem.problem, res.problem.settings
+    sv = res.solver
+    return _json_safe({
+        "status": public_status(res.status),
+        "problem": prob.name,
+        "objective": res.objective,
+        "objective_kind": st.objective,
+        "effort_kPa2_s": res.effort_kPa2_s,
+        "constraint": {"signal": st.signal, "min_mmHg": st.min_mmHg, "from_s": st.from_s,
+                       "above_g": st.above_g, "min_margin_mmHg": res.min_margin_mmHg,
+                       "t_min_margin_s": res.t_min_margin_s},
+        "bladders": {"mode": st.bladders, "names": list(prob.model.suit.bladders),
+                     "max_kPa": st.max_kPa, "rate_limit_kPa_per_s": st.rate_limit_kPa_per_s},
+        "baselines": {k: {f: v.get(f) for f in RESULT_FIELDS["baselines.none"]} for k, v in res.baselines.items()},
+        "valve_table": valve,
+        "violation": res.violation,
+        "solver": {
+            "name": sv.get("name", "ipopt"),
+            "linear_solver": sv.get("linear_solver", "mumps"),
+            "transcription": sv.get("transcription", "collocation"),
+            "return_status": sv.get("return_status"),
+            "iterations": sv.get("iterations"),
+            "solve_time_s": sv.get("solve_s"),
+            "build_time_s": sv.get("build_s"),
+            "total_time_s": sv.get("total_s"),
+            "n_variables": sv.get("variables"),
+            "n_constraints": sv.get("constraints"),
+            "intervals": sv.get("intervals"),
+            "backoff_mmHg": sv.get("backoff_mmHg", 0.0),
+        },
+        "files": {"model": {"path": str(prob.model.file), "sha256": sha256_of(prob.model.file)},
+                  "problem": {"path": str(prob.file), "sha256": sha256_of(prob.file)}},
+        "versions": package_versions(),
+        "notes": "effort = bladder mean of integral u^2 dt (kPa^2 s) on the 0.01-s re-simulation grid; "
+                 "margins are signal - threshold from the re-simulation, not from the NLP; "
+                 "valve_table is the schedule condensed into a G-valve law, re-simulated",
+    })
+
+
+def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[str, Path]:
+    """Write the result files into ``out_dir`` (created).
+
+    Parameters
+    ----------
+    res : OptimizationResult
+    out_dir : str or Path
+    force : bool
+        Overwrite files of an earlier run (the CLI passes its ``--force``).
+
+    Returns
+    -------
+    dict of str to Path
+        The written files by kind.
+    """
+    out = prepare_out_dir(out_dir, force, OUTPUT_FILES)
     prob, st = res.problem.problem, res.problem.settings
     bl = list(prob.model.suit.bladders)
     files = {}
     sched = out / "schedule.csv"
-    _atomic_csv(sched, ["t_s", *[f"suit_{b}_kPa" for b in bl]],
-                np.column_stack([res.t_knots, *[res.commands_kPa[b] for b in bl]]))
+    gz = np.asarray(prob.profile(res.t_knots), dtype=float)
+    kpa = [np.asarray(res.commands_kPa[b], dtype=float) for b in bl]
+    _atomic_csv(sched, ["t_s", "gz", *[f"suit_{b}_kPa" for b in bl], *[f"suit_{b}_psi" for b in bl]],
+                np.column_stack([res.t_knots, gz, *kpa, *[units.convert(k, "kPa", "psi") for k in kpa]]))
     files["schedule"] = sched
     head, rows = valve_table(res)
     vt = out / "valve_table.csv"
     _atomic_csv(vt, head, rows)
     files["valve_table"] = vt
-    summary = {
-        "problem": prob.name,
-        "status": res.status,
-        "signal": st.signal,
-        "threshold_mmHg": st.min_mmHg,
-        "bladders": st.bladders,
-        "objective": res.objective,
-        "effort_kPa2_s": res.effort_kPa2_s,
-        "min_margin_mmHg": res.min_margin_mmHg,
-        "t_min_margin_s": res.t_min_margin_s,
-        "baselines": res.baselines,
-        "violation": res.violation,
-        "solver": res.solver,
-        "notes": "effort = bladder mean of integral u^2 dt (kPa^2 s) on the 0.01-s re-simulation grid; "
-                 "margins from re-simulation; valve_table.csv is an approximation (see antig/ocp/export.py)",
-    }
+    valve = {"file": vt.name, **valve_table_check(res, head, rows)}
+    files.update({f"resim_{k}": v for k, v in res.resim.write(out).items()})
     rj = out / "result.json"
-    _atomic_text(rj, json.dumps(summary, indent=2, default=float))
+    _atomic_text(rj, json.dumps(result_record(res, valve), indent=2))
     files["result"] = rj
     sim = simulation_part(prob.file, prob.raw)
     sim["suit"]["schedule"] = "schedule.csv"
