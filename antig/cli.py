@@ -118,7 +118,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
               f"{res.violation['t_max_violation_s']:.2f} s")
     print(f"  IPOPT {res.solver['return_status']}, {res.solver['iterations']} iterations, "
-          f"{res.solver['solve_s']:.1f} s")
+          f"{res.solver['solve_time_s']:.1f} s")
     for p in files.values():
         print(f"  wrote {p}")
     return {"optimal": EXIT_OK, "infeasible": EXIT_INFEASIBLE}.get(res.status, EXIT_ERROR)

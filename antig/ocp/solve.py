@@ -31,10 +31,11 @@ from ..model.dae import build_dae
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, simulate
-from .transcription import OCPSettings, build_transcription, effort_of, make_solver
+from .transcription import (OCPSettings, Transcription, build_transcription, effort_of, linear_solver,
+                            make_solver, variant_dae)
 
-__all__ = ["OptimizationProblem", "OptimizationResult", "load_optimization_problem", "solve_problem",
-           "SIGNALS", "schedule_from_knots"]
+__all__ = ["OptimizationProblem", "OptimizationResult", "ProtectionOCP", "load_optimization_problem",
+           "solve_problem", "SIGNALS", "schedule_from_knots"]
 
 SIGNALS = ("p_eye", "p_eye_sys", "p_arch", "p_brain")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
@@ -62,7 +63,7 @@ class OptimizationProblem:
 class OptimizationResult:
     """Outcome of :func:`solve_problem` (pressures of commands in kPa)."""
 
-    status: str  # "optimal" | "infeasible" | "solver-failure"
+    status: str  # "optimal" | "infeasible" | "failed"
     problem: OptimizationProblem
     t_knots: np.ndarray
     commands_kPa: dict[str, np.ndarray]  # per model bladder, at t_knots
@@ -77,6 +78,34 @@ class OptimizationResult:
     solver: dict
     violation: dict | None = None
     messages: list[str] = field(default_factory=list)
+    #: final NLP solve: w, lam_g, lam_x, p (numpy arrays) and f (scaled objective)
+    nlp_solution: dict | None = None
+    #: the Transcription and the IPOPT Function of that final solve
+    transcription: Transcription | None = None
+    nlp_solver: object = None
+    #: model parameter values of this solve (dae.p_names -> value)
+    params: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Re-simulation time grid, s."""
+        return self.resim.t
+
+    def trajectory(self, name: str) -> np.ndarray:
+        """A re-simulated output (e.g. ``"p_eye"``) or input (``"gz"``) as a numpy array."""
+        return np.asarray(self.resim[name])
+
+    def schedule_kPa(self, t: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The optimal command of every bladder (kPa), at ``t`` (default the knots)."""
+        if t is None:
+            return {b: np.asarray(v).copy() for b, v in self.commands_kPa.items()}
+        return {b: np.interp(t, self.t_knots, v) for b, v in self.commands_kPa.items()}
+
+    def export(self, out_dir) -> dict:
+        """Write schedule.csv, valve_table.csv, result.json, simulate.toml, solution.png."""
+        from .export import write_result
+
+        return write_result(self, out_dir)
 
 
 def _fail(path, where, msg):
@@ -138,8 +167,13 @@ def simulation_part(path: Path, raw: dict) -> dict:
     return sim
 
 
-def load_optimization_problem(path_or_name, intervals: int | None = None) -> OptimizationProblem:
+def load_optimization_problem(path_or_name, intervals: int | None = None,
+                              overrides: dict | None = None) -> OptimizationProblem:
     """Read a problem file with optimisation sections (see the module notes).
+
+    ``overrides`` replaces keys of the file before validation, as ``{"section.key": value}``
+    (``{"suit.max_psi": 4.0, "constraint.min_mmHg": 25.0, "profile.peak_g": 8.0}``) or
+    nested ``{"suit": {"max_psi": 4.0}}``; top-level keys without a dot.
 
     Raises
     ------
@@ -148,6 +182,19 @@ def load_optimization_problem(path_or_name, intervals: int | None = None) -> Opt
     """
     path = problem_path(path_or_name)
     raw = read_toml(path, ProblemFileError)
+    for key, val in (overrides or {}).items():
+        if isinstance(val, dict):
+            raw.setdefault(key, {})
+            if not isinstance(raw[key], dict):
+                _fail(path, f"override {key!r}", "not a section")
+            raw[key] = {**raw[key], **val}
+        elif "." in key:
+            sec, k = key.split(".", 1)
+            tab = dict(raw.get(sec, {}))
+            tab[k] = val
+            raw[sec] = tab
+        else:
+            raw[key] = val
     suit = raw.get("suit", {})
     _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing"})
     if suit.get("schedule") != "optimize":
@@ -255,8 +302,251 @@ def margin(res: SimulationResult, st: OCPSettings) -> tuple[float, float]:
     return float(m[k]), float(res.t[k])
 
 
+#: IPOPT return statuses that ask for another linear solver or option set
+_BAD_OPTION = ("Invalid_Option", "Invalid_Problem_Definition", "Internal_Error", "Unrecoverable_Exception",
+               "NonIpopt_Exception_Thrown")
+
+
+class ProtectionOCP:
+    """One optimisation problem with its NLP built once; solve and re-solve variants.
+
+    Examples
+    --------
+    >>> ocp = ProtectionOCP(load_optimization_problem("ror-7g", overrides={"solver.intervals": 60}))
+    >>> res0 = ocp.solve()                                              # doctest: +SKIP
+    >>> res1 = ocp.solve(params={"walls.arteries.A": 0.85}, warm_start=res0)  # doctest: +SKIP
+    >>> res2 = ocp.solve(profile=new_profile_same_horizon, warm_start=res0)    # doctest: +SKIP
+
+    Parameters
+    ----------
+    problem : OptimizationProblem or str or Path
+        A loaded problem, or a problem file / shipped name.
+    intervals : int, optional
+        Overrides ``[solver] intervals``.
+    free : tuple of str
+        Further model numbers to make NLP parameters (``build_dae(..., free=...)``).
+    verbose : bool
+        Progress lines and IPOPT's log.
+
+    Notes
+    -----
+    ``solve(params=..., profile=...)`` changes only the NLP parameter vector (model
+    parameters, the resting initial state recomputed for them, the G and pressure-breathing
+    samples), so no rebuild; a different horizon, grid, bladder grouping, objective kind
+    or smoothness needs a new ``ProtectionOCP``. The threshold, back-off and active set of
+    the path constraint live in the constraint bounds.
+    """
+
+    def __init__(self, problem, intervals: int | None = None, free: tuple[str, ...] = (),
+                 verbose: bool = False):
+        op = problem if isinstance(problem, OptimizationProblem) else load_optimization_problem(problem, intervals)
+        if intervals is not None and op.settings.intervals != intervals:
+            op = OptimizationProblem(op.problem, replace(op.settings, intervals=int(intervals)))
+        self.problem = op
+        self.verbose = verbose
+        prob, st = op.problem, op.settings
+        tb = time.perf_counter()
+        self.dae = build_dae(prob.model, "beat-averaged", free=tuple(free))
+        self.t0 = float(prob.profile.knots[0][0])
+        self.t_end = float(prob.t_end_s)
+        self.transcription = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end)
+        self.linear_solver = linear_solver()
+        self._solvers: dict = {}
+        self._elastic = None
+        self.solver_function(warm=False)
+        self.build_s = time.perf_counter() - tb
+
+    def _say(self, *a):
+        if self.verbose:
+            print(*a, flush=True)
+
+    def solver_function(self, warm: bool) -> "object":
+        """The IPOPT Function (cold or warm-start options), built once and cached."""
+        key = (warm, self.linear_solver)
+        if key not in self._solvers:
+            self._solvers[key] = make_solver(self.transcription, self.verbose, warm_start=warm,
+                                             linear=self.linear_solver)
+        return self._solvers[key]
+
+    def _call(self, S, tr, P, lbg, ubg, w0, lam_g=None, lam_x=None):
+        args = dict(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+        if lam_g is not None:
+            args.update(lam_g0=lam_g, lam_x0=lam_x)
+        ts = time.perf_counter()
+        sol = S(**args)
+        st = S.stats()
+        return {"w": np.array(sol["x"]).ravel(), "lam_g": np.array(sol["lam_g"]).ravel(),
+                "lam_x": np.array(sol["lam_x"]).ravel(), "p": np.asarray(P, dtype=float).copy(),
+                "f": float(sol["f"])}, st, time.perf_counter() - ts
+
+    def baselines(self, dae, profile) -> tuple[dict, dict]:
+        """No suit and standard valve on ``profile``: (summaries, simulations)."""
+        prob, st = self.problem.problem, self.problem.settings
+        base_res, baselines = {}, {}
+        for name in ("none", "standard"):
+            r = simulate(dae, profile, suit=name, pressure_breathing=prob.pressure_breathing,
+                         t_end=self.t_end, dt=RESIM_DT_S)
+            c = _commands_from_inputs(dae, profile, name, prob.pressure_breathing, r.t)
+            m, tm = margin(r, st)
+            eff = effort_of(r.t, c)
+            du = np.diff(c, axis=1) / np.diff(r.t)
+            smooth = st.smoothness * float(np.mean(np.sum(du**2 * np.diff(r.t), axis=1)))
+            base_res[name] = r
+            baselines[name] = {"objective": eff + smooth, "effort_kPa2_s": eff,
+                               "min_margin_mmHg": m, "t_min_margin_s": tm}
+            self._say(f"  baseline {name}: effort {eff:.1f} kPa^2 s, min margin {m:.2f} mmHg at {tm:.2f} s")
+        return baselines, base_res
+
+    def solve(self, params: dict[str, float] | None = None, profile: GProfile | None = None,
+              warm_start=None, backoff: bool = True) -> OptimizationResult:
+        """Solve for model parameter values ``params`` and G profile ``profile``.
+
+        Parameters
+        ----------
+        params : dict, optional
+            ``dae.p_names`` -> value (e.g. ``{"walls.arteries.A": 0.85}``); the resting
+            initial state and ``reflex.p_set`` follow.
+        profile : GProfile, optional
+            A new G(t) on the same horizon (default the problem's).
+        warm_start : OptimizationResult or dict, optional
+            A previous result (or its ``nlp_solution``): IPOPT starts from its primal and
+            dual solution. Default: cold start from the standard-valve simulation.
+        backoff : bool
+            When the re-simulated margin is below -0.5 mmHg, raise the NLP threshold by the
+            shortfall and re-solve (warm), at most 3 times.
+
+        Returns
+        -------
+        OptimizationResult
+            Never raises for an infeasible problem: status "infeasible" with the smallest
+            achievable peak violation in ``violation``.
+        """
+        prob, st = self.problem.problem, self.problem.settings
+        tr = self.transcription
+        profile = prob.profile if profile is None else profile
+        t_all = time.perf_counter()
+        params = dict(params or {})
+        dae = variant_dae(self.dae, params) if params else self.dae
+        P = tr.parameter_vector(params=None, profile=profile)
+        P[tr.ix_p_model] = dae.p_values
+        P[tr.ix_p_x0] = dae.x_rest
+        active = tr.active_mask(P[tr.ix_p_e][0])
+        baselines, base_res = self.baselines(dae, profile)
+        std = base_res["standard"]
+        bl = list(dae.spec.suit.bladders)
+
+        def interp(arr):
+            return lambda t: np.array([np.interp(t, std.t, arr[:, i]) for i in range(arr.shape[1])])
+
+        c_std = _commands_from_inputs(dae, profile, "standard", prob.pressure_breathing, std.t)
+
+        def u_guess(t):
+            return [np.interp(t, std.t, c_std[bl.index(g[0])]) for g in tr.groups]
+
+        lbg, ubg = tr.signal_bounds(st.min_mmHg, active)
+        self._say(f"  NLP: {tr.n_w} variables, {tr.n_g} constraints; solving...")
+        if warm_start is not None:
+            ws = warm_start.nlp_solution if isinstance(warm_start, OptimizationResult) else warm_start
+            S = self.solver_function(warm=True)
+            nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, ws["w"], ws["lam_g"], ws["lam_x"])
+        else:
+            w0 = tr.initial_guess(interp(std.x), interp(std.z), u_guess, P)
+            S = self.solver_function(warm=False)
+            nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, w0)
+            if stats.get("return_status") in _BAD_OPTION and self.linear_solver != "mumps":
+                self._say(f"  IPOPT {stats.get('return_status')} with {self.linear_solver}: falling back to MUMPS")
+                self.linear_solver = "mumps"
+                S = self.solver_function(warm=False)
+                nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, w0)
+        rstat = stats.get("return_status", "?")
+        solver = {"name": "ipopt", "linear_solver": self.linear_solver, "return_status": rstat,
+                  "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
+                  "build_time_s": self.build_s, "solve_time_s": solve_s, "first_solve_time_s": solve_s,
+                  "warm_start": warm_start is not None, "intervals": st.intervals,
+                  "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g}
+        self._say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {solve_s:.2f} s")
+
+        def realise(wv, trn):
+            U = trn.commands_kPa(wv)
+            cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(trn.groups) for b in grp}
+            sched = schedule_from_knots(trn.t_grid, cmds)
+            r = simulate(dae, profile, suit=sched, pressure_breathing=prob.pressure_breathing,
+                         t_end=self.t_end, dt=RESIM_DT_S)
+            return cmds, sched, r
+
+        status = "optimal" if rstat in _OK else ("infeasible" if rstat in _INFEASIBLE else "failed")
+        final_tr, final_S = tr, S
+        cmds, sched, resim = realise(nlp_sol["w"], tr)
+        m, tm = margin(resim, st)
+        self._say(f"  re-simulated: min margin {m:.2f} mmHg at {tm:.2f} s")
+        # discretisation error between the collocation grid and the re-simulation: back the
+        # threshold off by the measured shortfall and re-solve (warm), at most 3 times
+        back = 0.0
+        for _ in range(3 if backoff else 0):
+            if status != "optimal" or m >= -MARGIN_TOL_MMHG:
+                break
+            back += -m + 0.1
+            lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + back, active)
+            Sw = self.solver_function(warm=True)
+            sol_b, stb, dt_b = self._call(Sw, tr, P, lbg_b, ubg_b, nlp_sol["w"], nlp_sol["lam_g"], nlp_sol["lam_x"])
+            solver["iterations"] += int(stb.get("iter_count", 0))
+            solver["return_status"] = stb.get("return_status", "?")
+            solver["solve_time_s"] += dt_b
+            if stb.get("return_status") not in _OK:
+                break
+            nlp_sol, final_S = sol_b, Sw
+            cmds, sched, resim = realise(nlp_sol["w"], tr)
+            m, tm = margin(resim, st)
+            self._say(f"  back-off {back:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
+        solver["backoff_mmHg"] = back
+        objective = nlp_sol["f"] * tr.J_ref
+        violation = None
+        if status != "optimal":
+            self._say("  elastic re-solve (slack on the path constraint)...")
+            te = time.perf_counter()
+            if self._elastic is None:
+                tre = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end, elastic=True)
+                self._elastic = (tre, make_solver(tre, self.verbose, linear=self.linear_solver))
+            tre, Se = self._elastic
+            lbg_e, ubg_e = tre.signal_bounds(st.min_mmHg, active)
+            w0e = tre.initial_guess(interp(std.x), interp(std.z), u_guess, P, st.min_mmHg, active)
+            ubx_e = tre.ubx.copy()
+            ubx_e[tre.ix_s] = np.where(active, np.inf, 0.0)
+            sole = Se(x0=w0e, p=P, lbx=tre.lbx, ubx=ubx_e, lbg=lbg_e, ubg=ubg_e)
+            se = Se.stats()
+            we = np.array(sole["x"]).ravel()
+            nlp_sol = {"w": we, "lam_g": np.array(sole["lam_g"]).ravel(), "lam_x": np.array(sole["lam_x"]).ravel(),
+                       "p": P.copy(), "f": float(sole["f"])}
+            final_tr, final_S = tre, Se
+            s = we[tre.ix_s] * tre.sig_scale
+            k = int(np.argmax(s))
+            solver["elastic"] = {"return_status": se.get("return_status"), "iterations": int(se.get("iter_count", -1)),
+                                 "solve_time_s": time.perf_counter() - te}
+            max_s = float(s[k])
+            cmds, sched, resim = realise(we, tre)
+            m, tm = margin(resim, st)
+            violation = {"max_violation_mmHg": max_s, "t_max_violation_s": float(tre.t_colloc[k]),
+                         "resim_min_margin_mmHg": m, "t_resim_min_margin_s": tm}
+            if se.get("return_status") in _OK:
+                status = "infeasible" if max_s > MARGIN_TOL_MMHG / 5 else status
+            objective = float(tre.effort_fun(we))
+            self._say(f"  smallest achievable violation {max_s:.2f} mmHg at {tre.t_colloc[k]:.2f} s")
+        solver["total_s"] = time.perf_counter() - t_all
+        t_r = resim.t
+        eff = effort_of(t_r, np.vstack([np.interp(t_r, tr.t_grid, cmds[b]) for b in bl]))
+        return OptimizationResult(
+            status=status, problem=self.problem, t_knots=tr.t_grid, commands_kPa=cmds, schedule=sched,
+            resim=resim, objective=objective, effort_kPa2_s=eff, min_margin_mmHg=m, t_min_margin_s=tm,
+            baselines=baselines, baseline_results=base_res, solver=solver, violation=violation,
+            nlp_solution=nlp_sol, transcription=final_tr, nlp_solver=final_S,
+            params={n: float(v) for n, v in zip(dae.p_names, dae.p_values)},
+        )
+
+
 def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool = False) -> OptimizationResult:
-    """Solve an optimisation problem file (or a loaded :class:`OptimizationProblem`).
+    """Solve an optimisation problem file (or a loaded :class:`OptimizationProblem`) once.
+
+    The one-call wrapper of :class:`ProtectionOCP` used by ``antig solve``.
 
     Returns
     -------
@@ -264,126 +554,5 @@ def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool =
         Never raises for an infeasible problem: status "infeasible" with the smallest
         achievable peak violation in ``violation``.
     """
-    say = print if verbose else (lambda *a, **k: None)
-    op = path_or_problem if isinstance(path_or_problem, OptimizationProblem) else \
-        load_optimization_problem(path_or_problem, intervals)
-    if intervals is not None and op.settings.intervals != intervals:
-        op = OptimizationProblem(op.problem, replace(op.settings, intervals=int(intervals)))
-    prob, st = op.problem, op.settings
-    t_all = time.perf_counter()
-    dae = build_dae(prob.model, "beat-averaged")
-    t0 = float(prob.profile.knots[0][0])
-    t_end = float(prob.t_end_s)
-    say(f"antig solve: {prob.name}: {st.signal} >= {st.min_mmHg} mmHg, {st.bladders} bladders, "
-        f"{st.intervals} intervals, t {t0}-{t_end} s")
-    # baselines (and the initial guess from the standard valve)
-    base_res, baselines = {}, {}
-    for name in ("none", "standard"):
-        r = simulate(dae, prob.profile, suit=name, pressure_breathing=prob.pressure_breathing,
-                     t_end=t_end, dt=RESIM_DT_S)
-        c = _commands_from_inputs(dae, prob.profile, name, prob.pressure_breathing, r.t)
-        m, tm = margin(r, st)
-        eff = effort_of(r.t, c)
-        du = np.diff(c, axis=1) / np.diff(r.t)
-        smooth = st.smoothness * float(np.mean(np.sum(du**2 * np.diff(r.t), axis=1)))
-        base_res[name] = r
-        baselines[name] = {"objective": eff + smooth, "effort_kPa2_s": eff,
-                           "min_margin_mmHg": m, "t_min_margin_s": tm}
-        say(f"  baseline {name}: effort {eff:.1f} kPa^2 s, min margin {m:.2f} mmHg at {tm:.2f} s")
-    std = base_res["standard"]
-
-    def interp(arr):
-        return lambda t: np.array([np.interp(t, std.t, arr[:, i]) for i in range(arr.shape[1])])
-
-    tb = time.perf_counter()
-    tr = build_transcription(dae, prob.profile, st, t0, t_end)
-    S = make_solver(tr, verbose)
-    build_s = time.perf_counter() - tb
-    c_std = _commands_from_inputs(dae, prob.profile, "standard", prob.pressure_breathing, std.t)
-    bl = list(dae.spec.suit.bladders)
-
-    def u_guess(t):
-        return [np.interp(t, std.t, c_std[bl.index(g[0])]) for g in tr.groups]
-    w0 = tr.initial_guess(interp(std.x), interp(std.z), u_guess)
-    say(f"  NLP: {tr.n_w} variables, {tr.lbg.size} constraints, built in {build_s:.2f} s; solving...")
-    ts = time.perf_counter()
-    sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
-    stats = S.stats()
-    solve_s = time.perf_counter() - ts
-    rstat = stats.get("return_status", "?")
-    solver = {"return_status": rstat, "success": bool(stats.get("success", False)),
-              "iterations": int(stats.get("iter_count", -1)), "build_s": build_s, "solve_s": solve_s,
-              "intervals": st.intervals, "variables": tr.n_w, "constraints": int(tr.lbg.size)}
-    say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {solve_s:.1f} s")
-    w = np.array(sol["x"]).ravel()
-    J_ref = tr.info["J_ref"]
-    objective = float(sol["f"]) * J_ref
-
-    def realise(wv, trn):
-        U = trn.commands_kPa(wv)
-        cmds = {}
-        for i, grp in enumerate(trn.groups):
-            for b in grp:
-                cmds[b] = np.maximum(U[i], 0.0)
-        sched = schedule_from_knots(trn.t_grid, cmds)
-        r = simulate(dae, prob.profile, suit=sched, pressure_breathing=prob.pressure_breathing,
-                     t_end=t_end, dt=RESIM_DT_S)
-        return cmds, sched, r
-
-    status = "optimal" if rstat in _OK else ("infeasible" if rstat in _INFEASIBLE else "solver-failure")
-    cmds, sched, resim = realise(w, tr)
-    m, tm = margin(resim, st)
-    say(f"  re-simulated: min margin {m:.2f} mmHg at {tm:.2f} s")
-    # discretisation error between the collocation grid and the re-simulation: back the
-    # threshold off by the measured shortfall and re-solve (warm start), at most 3 times
-    backoff = 0.0
-    for _ in range(3):
-        if status != "optimal" or m >= -MARGIN_TOL_MMHG:
-            break
-        backoff += -m + 0.1
-        tr = build_transcription(dae, prob.profile, replace(st, min_mmHg=st.min_mmHg + backoff), t0, t_end)
-        S = make_solver(tr, verbose)
-        sol = S(x0=w, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
-        stb = S.stats()
-        solver["iterations"] += int(stb.get("iter_count", 0))
-        solver["return_status"] = stb.get("return_status", "?")
-        if stb.get("return_status") not in _OK:
-            break
-        w = np.array(sol["x"]).ravel()
-        objective = float(sol["f"]) * tr.info["J_ref"]
-        cmds, sched, resim = realise(w, tr)
-        m, tm = margin(resim, st)
-        say(f"  back-off {backoff:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
-    solver["backoff_mmHg"] = backoff
-    solver["solve_s"] = time.perf_counter() - ts
-    violation = None
-    if status != "optimal":
-        say("  elastic re-solve (slack on the path constraint)...")
-        te = time.perf_counter()
-        tre = build_transcription(dae, prob.profile, st, t0, t_end, elastic=True)
-        Se = make_solver(tre, verbose)
-        w0e = tre.initial_guess(interp(std.x), interp(std.z), u_guess)
-        sole = Se(x0=w0e, lbx=tre.lbx, ubx=tre.ubx, lbg=tre.lbg, ubg=tre.ubg)
-        se = Se.stats()
-        we = np.array(sole["x"]).ravel()
-        s = we[tre.ix_s] * 10.0
-        k = int(np.argmax(s))
-        solver["elastic"] = {"return_status": se.get("return_status"), "iterations": int(se.get("iter_count", -1)),
-                             "solve_s": time.perf_counter() - te}
-        max_s = float(s[k])
-        if True:
-            cmds, sched, resim = realise(we, tre)
-            m, tm = margin(resim, st)
-            violation = {"max_violation_mmHg": max_s, "t_max_violation_s": float(tre.t_colloc[k]),
-                         "resim_min_margin_mmHg": m, "t_resim_min_margin_s": tm}
-            status = "infeasible" if max_s > MARGIN_TOL_MMHG / 5 else status
-            objective = float(tre.effort_fun(we))
-            say(f"  smallest achievable violation {max_s:.2f} mmHg at {tre.t_colloc[k]:.2f} s")
-    solver["total_s"] = time.perf_counter() - t_all
-    t_r = resim.t
-    eff = effort_of(t_r, np.vstack([np.interp(t_r, tr.t_grid, cmds[b]) for b in dae.spec.suit.bladders]))
-    return OptimizationResult(
-        status=status, problem=op, t_knots=tr.t_grid, commands_kPa=cmds, schedule=sched, resim=resim,
-        objective=objective, effort_kPa2_s=eff, min_margin_mmHg=m, t_min_margin_s=tm,
-        baselines=baselines, baseline_results=base_res, solver=solver, violation=violation,
-    )
+    ocp = ProtectionOCP(path_or_problem, intervals=intervals, verbose=verbose)
+    return ocp.solve()

@@ -1,49 +1,87 @@
-"""Direct collocation of the beat-averaged circulation DAE for suit-schedule design.
+"""Direct collocation of a semi-explicit DAE, parametric in the model, the initial state and
+the exogenous inputs; its use for suit-schedule design.
 
-Transcription (``build_transcription``):
+Two layers:
 
-* horizon [t0, t_end] cut into N equal intervals of length h;
-* on every interval, Radau IIA collocation of degree 3 (``ca.collocation_points(3,
-  "radau")``): the differential states x at the interval start and at the 3 collocation
-  points, the algebraic variables z (V_ed, V_es) at the collocation points only; the ODE
-  and the algebraic equations are enforced at the collocation points; continuity joins
-  the end of an interval (its last Radau point) to the start of the next;
-* the initial state is fixed to ``dae.x_rest`` (the 1-G resting state);
-* G(t) and the pressure-breathing mask pressure pbg(t) are fixed functions of time,
-  evaluated from :func:`antig.simulate.input_expressions` at the collocation times;
-* the decisions are the suit COMMANDS (the bladder states implement the hardware delay
-  and rate limit), one value per interval boundary, **piecewise linear** in time between
-  them (N + 1 values per schedule); with ``bladders="shared"`` one schedule drives every
-  bladder, with ``"separate"`` each bladder has its own;
-* bounds 0 <= u <= u_max (kPa) and |u_{k+1} - u_k| <= rate * h;
-* path constraint ``signal(t) >= threshold`` at every collocation point where it is
-  active (t >= from_s and, optionally, G(t) > above_g), scaled by 10 mmHg; an elastic
-  variant adds slacks s >= 0 (mmHg) and a peak slack S >= s;
-* objective: effort = (1/n_bladders) sum_b integral u_b(t)^2 dt (kPa^2 s; the Radau
-  quadrature is exact for the piecewise-quadratic integrand) plus
-  smoothness * sum_k (u_{k+1} - u_k)^2 / h (= smoothness * integral (du/dt)^2); or,
-  for kind "peak", the peak command plus 1e-3 of the effort.
+* :func:`collocate` transcribes a GENERIC stage model (:class:`StageModel`: ``dx/dt =
+  f(t, x, z, c, e, p)``, ``0 = g(...)``, a path signal ``y(...)``, with piecewise-linear
+  controls ``c``, exogenous inputs ``e`` sampled at the collocation times, static
+  parameters ``p``) into an NLP. The analytic toy problem of the tests uses it directly.
+* :func:`build_transcription` wraps the beat-averaged circulation DAE into a stage model
+  (controls = suit commands in kPa per bladder group; exogenous = G and the
+  pressure-breathing mask pressure; parameters = ``dae.p``) and calls :func:`collocate`.
 
-Scaling: states by ``dae.x_nominal``, algebraic variables by ``dae.z_nominal``, commands
-by 10 kPa, objective by u_max^2 (t_end - t0) so IPOPT sees O(1) numbers. Everything is
-built with SX (exact Hessian of the Lagrangian by IPOPT with MUMPS).
+Transcription:
+
+* horizon [t0, t_end] cut into N equal intervals of length h; Radau IIA collocation of
+  degree 3 on every interval: x at the interval start and at the 3 collocation points,
+  z at the collocation points only; ODE and algebraic equations at the collocation
+  points; continuity joins the end of an interval (its last Radau point, tau = 1) to the
+  start of the next. The interval ends are therefore collocation points: the path
+  constraint holds at every interval boundary after t0 as well;
+* the initial state x(t0) is an NLP PARAMETER (the 1-G resting state depends on the wall
+  constants: :meth:`Transcription.parameter_vector` recomputes it with
+  :func:`antig.model.steady.rest_state`), imposed by an equality constraint;
+* controls one value per interval boundary, piecewise linear (N + 1 per control);
+  bounds 0 <= c <= c_max (kPa) and |c_{k+1} - c_k| <= rate * h, both in the bounds
+  vectors (lbx/ubx, lbg/ubg), so they change without a rebuild;
+* path constraint ``y >= threshold`` at every collocation point: g holds y / 10 mmHg at
+  ALL N*d points and the threshold sits in ``lbg`` (``-inf`` where inactive), so the
+  threshold, a back-off and the active set (from_s, above_g) change without a rebuild;
+  an elastic variant adds slacks s >= 0 (mmHg) and a peak slack S >= s;
+* objective "effort": (weighted mean over control groups of) integral c^2 dt (kPa^2 s;
+  the Radau quadrature is exact for the piecewise-quadratic integrand) plus
+  smoothness * sum_k (c_{k+1} - c_k)^2 / h / n_c (= smoothness * mean integral (dc/dt)^2);
+  "effort-l1": integral c dt (kPa s, c >= 0); "peak": the peak command plus 1e-3 of the
+  effort.
+
+Scaling: states by ``x_scale``, algebraic variables by ``z_scale``, controls by
+``U_SCALE_KPA``, the path signal by ``CONSTRAINT_SCALE_MMHG``, the objective by
+c_max^2 (t_end - t0) (c_max (t_end - t0) for "effort-l1"), so IPOPT sees O(1) numbers.
+Per-interval SX functions mapped over the N intervals inside an MX NLP (exact Hessian).
+
+Contract of the parametric NLP (used by post-optimal sensitivities and maneuver limits)
+---------------------------------------------------------------------------------------
+``tr.nlp`` is ``{"x": w, "p": P, "f": f, "g": g}`` (MX symbols) with bounds ``tr.lbx,
+tr.ubx, tr.lbg, tr.ubg``. ``P`` stacks, in this order:
+
+1. the model parameters ``dae.p`` (every wall A, B, B_systole, ``reflex.p_set``, the
+   names made free by ``build_dae(..., free=...)``): ``tr.ix_p_model``, names in
+   ``tr.p_names[tr.ix_p_model]`` (e.g. ``"walls.arteries.A"``);
+2. the initial state: ``tr.ix_p_x0``, names ``"x0.<state>"`` (model units, unscaled);
+3. the exogenous samples at the N*d collocation times ``tr.t_colloc`` (interval ends
+   included): ``tr.ix_p_e`` of shape (n_e, N*d), names ``"gz[k]"``, ``"pbg[k]"`` -- absent
+   (``ix_p_e`` is None) when the exogenous inputs are decisions (``g_as_decision=True``:
+   then ``tr.ix_e`` indexes them in w, ``tr.E`` is the (n_e, N*d) MX symbol, G bounded
+   by ``g_bounds``, pressure breathing follows its G law).
+
+Decision index maps into w: ``ix_x`` (N, d+1, nx) scaled states, ``ix_z`` (N, d, nz),
+``ix_u`` (n_groups, N+1) scaled commands (kPa / U_SCALE_KPA), ``ix_s``/``ix_S`` (elastic),
+``ix_P`` (peak), ``ix_e``. Constraint index maps into g: ``ig_dyn``, ``ig_cont``,
+``ig_x0``, ``ig_sig`` (N*d, the path signal / 10 mmHg at every collocation point),
+``ig_rate``, ``ig_elastic``, ``ig_peak``. dJ/dp of the optimum at fixed x0 is the
+parameter gradient of the Lagrangian; the total derivative w.r.t. a wall constant adds
+the path through ``x0`` (and ``reflex.p_set``), see :meth:`Transcription.parameter_vector`.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from .. import units
+from ..model import suit as suit_laws
 from ..model.dae import CirculationDAE
+from ..model.steady import rest_state
 from ..profiles import GProfile
 from ..simulate import input_expressions
 
-__all__ = ["OCPSettings", "Transcription", "build_transcription", "effort_of", "U_SCALE_KPA",
-           "CONSTRAINT_SCALE_MMHG"]
+__all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", "collocate",
+           "circulation_stage", "effort_of", "make_solver", "U_SCALE_KPA", "CONSTRAINT_SCALE_MMHG",
+           "DEGREE", "radau_matrices", "linear_solver", "variant_dae"]
 
 DEGREE = 3
 #: command scaling (kPa per unit decision)
@@ -60,126 +98,47 @@ class OCPSettings:
     min_mmHg: float = 21.0
     from_s: float | None = None
     above_g: float | None = None
-    objective: str = "effort"
+    objective: str = "effort"  # "effort" | "effort-l1" | "peak"
     smoothness: float = 1e-3
     bladders: str = "shared"  # or "separate"
     max_kPa: float = 69.0
     rate_limit_kPa_per_s: float = 50.0
+    delay_s: float | None = None  # hardware delay of the suit (None: the model's)
     pressure_breathing: bool = False
+    transcription: str = "collocation"
     intervals: int = 150
     tol: float = 1e-6
     max_iter: int = 1000
 
 
 @dataclass
-class Transcription:
-    """The NLP of one problem and how to read its solution."""
+class StageModel:
+    """A semi-explicit DAE for :func:`collocate`.
 
-    dae: CirculationDAE
-    profile: GProfile
-    settings: OCPSettings
-    t0: float
-    t_end: float
-    N: int
-    h: float
-    groups: list[list[str]]
-    t_grid: np.ndarray  # N + 1 control / interval boundary times
-    t_colloc: np.ndarray  # N * d collocation times
-    active: np.ndarray  # bool, N * d
-    nlp: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    elastic: bool
-    # index arrays into the decision vector
-    ix_x: np.ndarray  # (N, d+1, nx): x at interval start (j=0) and collocation points
-    ix_z: np.ndarray  # (N, d, nz)
-    ix_u: np.ndarray  # (n_groups, N+1)
-    ix_s: np.ndarray | None  # (N*d,) slacks (elastic)
-    ix_S: int | None
-    ix_P: int | None  # peak epigraph variable (objective "peak")
+    ``f(t, x, z, c, e, p) -> (ode, alg, y)``: states x (nx), algebraic variables z (nz),
+    controls c (nc, piecewise linear between interval boundaries), exogenous inputs e
+    (ne, sampled at the collocation times), parameters p (np); y is the path signal.
+    """
+
+    f: ca.Function
     x_scale: np.ndarray
     z_scale: np.ndarray
-    effort_fun: ca.Function  # w -> effort (kPa^2 s)
-    signal_fun: ca.Function  # w -> signal at collocation points (mmHg)
-    build_s: float = 0.0
-    info: dict = field(default_factory=dict)
+    x_lb: np.ndarray  # lower bounds of the (unscaled) states, -inf where none
+    alg_scale: float = 10.0
+    c_weights: np.ndarray | None = None  # weight of each control in the effort (default 1/nc)
+    x_names: list[str] = field(default_factory=list)
+    e_names: list[str] = field(default_factory=list)
+    p_names: list[str] = field(default_factory=list)
 
     @property
-    def n_w(self) -> int:
-        return int(self.lbx.size)
-
-    def commands_kPa(self, w: np.ndarray) -> np.ndarray:
-        """(n_groups, N+1) command values, kPa."""
-        return np.asarray(w)[self.ix_u] * U_SCALE_KPA
-
-    def initial_guess(self, x_of_t, z_of_t, u_of_t) -> np.ndarray:
-        """Decision vector from trajectories: callables t -> x (nx,), z (nz,), u (n_groups,) kPa."""
-        w = np.zeros(self.n_w)
-        tau = np.concatenate([[0.0], ca.collocation_points(DEGREE, "radau")])
-        for k in range(self.N):
-            for j in range(DEGREE + 1):
-                t = self.t_grid[k] + tau[j] * self.h
-                w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.x_scale
-                if j > 0:
-                    w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.z_scale
-        for i in range(self.N + 1):
-            w[self.ix_u[:, i]] = np.clip(np.asarray(u_of_t(self.t_grid[i])), 0, self.settings.max_kPa) / U_SCALE_KPA
-        if self.ix_s is not None:
-            sig = np.array(self.signal_fun(w)).ravel()
-            s = np.maximum(self.settings.min_mmHg - sig, 0.0) * self.active
-            w[self.ix_s] = s / CONSTRAINT_SCALE_MMHG
-            w[self.ix_S] = s.max() / CONSTRAINT_SCALE_MMHG
-        if self.ix_P is not None:
-            w[self.ix_P] = w[self.ix_u].max()
-        return np.clip(w, self.lbx, self.ubx)
+    def dims(self) -> tuple[int, int, int, int, int]:
+        """(nx, nz, nc, ne, np) from the function's inputs."""
+        return tuple(int(self.f.size1_in(i)) for i in (1, 2, 3, 4, 5))
 
 
-def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
-    """Effort (kPa^2 s) of sampled commands: trapezoid of the bladder mean of u^2.
-
-    ``commands_kPa`` is (n_bladders, n_t) (or (n_t,) for one schedule).
-    """
-    c = np.atleast_2d(np.asarray(commands_kPa, dtype=float))
-    return float(np.trapezoid(np.mean(c**2, axis=0), t))
-
-
-def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSettings,
-                        t0: float, t_end: float, elastic: bool = False,
-                        elastic_effort_weight: float = 1e-4) -> Transcription:
-    """Build the collocation NLP (see the module notes).
-
-    Parameters
-    ----------
-    dae : CirculationDAE
-        Beat-averaged (it must have algebraic variables or none; both work).
-    profile : GProfile
-        G(t).
-    settings : OCPSettings
-    t0, t_end : float
-        Horizon, s.
-    elastic : bool
-        Add slacks on the path constraint and minimise the peak violation (then its
-        integral, then a tiny effort) instead of the objective.
-
-    Returns
-    -------
-    Transcription
-    """
-    started = time.perf_counter()
-    if settings.signal not in dae.outputs:
-        raise ValueError(f"unknown constraint signal {settings.signal!r}")
-    bladders = list(dae.spec.suit.bladders)
-    if not bladders:
-        raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
-    groups = [bladders] if settings.bladders == "shared" else [[b] for b in bladders]
-    ng = len(groups)
-    N = int(settings.intervals)
-    h = (t_end - t0) / N
-    d = DEGREE
+def radau_matrices(d: int = DEGREE):
+    """tau (d+1: 0 and the Radau points), C (derivative), D (end value), B (quadrature)."""
     tau = np.concatenate([[0.0], ca.collocation_points(d, "radau")])
-    # Lagrange basis: C[r, j] = dl_r/dtau at tau_j, D[r] = l_r(1), B[j] quadrature weights
     C = np.zeros((d + 1, d + 1))
     D = np.zeros(d + 1)
     B = np.zeros(d + 1)
@@ -193,29 +152,232 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
         for j in range(d + 1):
             C[r, j] = dcoeff(tau[j])
         B[r] = np.polyint(coeff)(1.0)
+    return tau, C, D, B
 
-    nx, nz = dae.x.numel(), dae.z.numel()
-    x_scale = np.asarray(dae.x_nominal, dtype=float).copy()
-    z_scale = np.asarray(dae.z_nominal, dtype=float).copy() if nz else np.zeros(0)
-    p_val = dae.p_values
 
-    # fixed inputs (G, pbg; commands zero) at the collocation times
+@dataclass
+class Transcription:
+    """The parametric NLP of one problem structure and how to read its solution.
+
+    See the module notes for the contract (``nlp``, bounds, ``p_names``, index maps).
+    """
+
+    stage: StageModel
+    t0: float
+    t_end: float
+    N: int
+    h: float
+    t_grid: np.ndarray  # N + 1 control / interval boundary times
+    t_colloc: np.ndarray  # N * d collocation times
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    p_names: list[str]
+    p_default: np.ndarray
+    ix_p_model: np.ndarray
+    ix_p_x0: np.ndarray
+    ix_p_e: np.ndarray | None
+    elastic: bool
+    objective: str
+    ix_x: np.ndarray
+    ix_z: np.ndarray
+    ix_u: np.ndarray
+    ix_s: np.ndarray | None
+    ix_S: int | None
+    ix_P: int | None
+    ix_e: np.ndarray | None
+    ig_dyn: np.ndarray
+    ig_cont: np.ndarray
+    ig_x0: np.ndarray
+    ig_sig: np.ndarray
+    ig_rate: np.ndarray
+    ig_elastic: np.ndarray | None
+    ig_peak: np.ndarray | None
+    E: ca.MX | None
+    effort_fun: ca.Function  # w -> effort (kPa^2 s; kPa s for effort-l1)
+    signal_fun: ca.Function  # (w, P) -> path signal at the collocation points
+    J_ref: float
+    c_max: float
+    sig_scale: float = CONSTRAINT_SCALE_MMHG
+    build_s: float = 0.0
+    # circulation problems only
+    dae: CirculationDAE | None = None
+    profile: GProfile | None = None
+    settings: OCPSettings | None = None
+    groups: list[list[str]] | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_w(self) -> int:
+        """Number of NLP variables."""
+        return int(self.lbx.size)
+
+    @property
+    def n_g(self) -> int:
+        """Number of NLP constraints."""
+        return int(self.lbg.size)
+
+    def commands_kPa(self, w: np.ndarray) -> np.ndarray:
+        """(n_groups, N+1) command values, kPa."""
+        return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
+
+    # -- bounds that change without a rebuild --------------------------------------
+    def signal_bounds(self, threshold: float, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``."""
+        lbg, ubg = self.lbg.copy(), self.ubg.copy()
+        lbg[self.ig_sig] = np.where(active, threshold / self.sig_scale, -np.inf)
+        return lbg, ubg
+
+    # -- circulation problems ------------------------------------------------------
+    def active_mask(self, gz_colloc: np.ndarray | None = None) -> np.ndarray:
+        """Where the path constraint holds (from_s, above_g), at the collocation times."""
+        st = self.settings
+        act = np.ones(self.t_colloc.size, dtype=bool)
+        if st is None:
+            return act
+        if st.from_s is not None:
+            act &= self.t_colloc >= st.from_s - 1e-12
+        if st.above_g is not None:
+            gz = self.exogenous(self.profile)[0] if gz_colloc is None else gz_colloc
+            act &= gz > st.above_g
+        return act
+
+    def exogenous(self, profile: GProfile, pressure_breathing: bool | None = None) -> np.ndarray:
+        """(n_e, N*d) exogenous samples (G, pbg mmHg) of ``profile`` at the collocation times."""
+        pbg = self.settings.pressure_breathing if pressure_breathing is None else pressure_breathing
+        dae = self.dae
+        fu = ca.Function("u_fixed", [dae.t], [input_expressions(dae, profile, "none", pbg)])
+        U = np.array(fu.map(self.t_colloc.size)(self.t_colloc))
+        rows = [dae.index("u", "gz"), dae.index("u", "pbg")]
+        return U[rows, :]
+
+    def parameter_vector(self, params: dict[str, float] | None = None, profile: GProfile | None = None,
+                         pressure_breathing: bool | None = None) -> np.ndarray:
+        """Numeric P for new model parameter values and/or a new profile (same horizon).
+
+        ``params`` maps ``dae.p_names`` to values; when any is given the resting state (the
+        initial state) and ``reflex.p_set`` are recomputed with
+        :func:`antig.model.steady.rest_state` for the new values (unless ``reflex.p_set``
+        itself is given). The myogenic reference pressures stay the nominal model's.
+        """
+        P = self.p_default.copy()
+        if params:
+            d2 = variant_dae(self.dae, params)
+            P[self.ix_p_model] = d2.p_values
+            P[self.ix_p_x0] = d2.x_rest
+        if self.ix_p_e is not None and (profile is not None or pressure_breathing is not None):
+            P[self.ix_p_e] = self.exogenous(profile or self.profile, pressure_breathing)
+        return P
+
+    def initial_guess(self, x_of_t, z_of_t, u_of_t, P: np.ndarray | None = None,
+                      threshold: float | None = None, active: np.ndarray | None = None) -> np.ndarray:
+        """Decision vector from trajectories: callables t -> x (nx,), z (nz,), c (n_c,) kPa."""
+        P = self.p_default if P is None else P
+        w = np.zeros(self.n_w)
+        tau = radau_matrices()[0]
+        for k in range(self.N):
+            for j in range(DEGREE + 1):
+                t = self.t_grid[k] + tau[j] * self.h
+                w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.stage.x_scale
+                if j > 0 and self.ix_z.shape[2]:
+                    w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.stage.z_scale
+        for i in range(self.N + 1):
+            w[self.ix_u[:, i]] = np.clip(np.asarray(u_of_t(self.t_grid[i])), 0, self.c_max) / U_SCALE_KPA
+        if self.ix_e is not None and self.profile is not None:
+            w[self.ix_e] = self.exogenous(self.profile)[: self.ix_e.shape[0]]
+        if self.ix_s is not None:
+            sig = np.array(self.signal_fun(w, P)).ravel()
+            thr = self.settings.min_mmHg if threshold is None else threshold
+            act = self.active_mask() if active is None else active
+            s = np.maximum(thr - sig, 0.0) * act
+            w[self.ix_s] = s / self.sig_scale
+            w[self.ix_S] = s.max() / self.sig_scale
+        if self.ix_P is not None:
+            w[self.ix_P] = w[self.ix_u].max()
+        return np.clip(w, self.lbx, self.ubx)
+
+
+def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE:
+    """A copy of ``dae`` with new parameter values and the resting state (and
+    ``reflex.p_set``, unless given) recomputed for them.
+
+    The myogenic reference pressures (constants of the DAE) stay the nominal model's.
+
+    Raises
+    ------
+    KeyError
+        A name that is not one of ``dae.p_names``.
+    """
+    unknown = sorted(set(params) - set(dae.p_names))
+    if unknown:
+        raise KeyError(f"unknown model parameter(s) {', '.join(unknown)}; parameters: {', '.join(dae.p_names)}")
+    d2 = dae.with_parameters(**{k: float(v) for k, v in params.items()})
+    x0, z0, p_set = rest_state(d2)
+    if "reflex.p_set" not in params:
+        d2.p_values[dae.index("p", "reflex.p_set")] = p_set
+    return replace(d2, x_rest=np.asarray(x0), z_rest=np.asarray(z0))
+
+
+def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
+    """Effort (kPa^2 s) of sampled commands: trapezoid of the bladder mean of u^2.
+
+    ``commands_kPa`` is (n_bladders, n_t) (or (n_t,) for one schedule).
+    """
+    c = np.atleast_2d(np.asarray(commands_kPa, dtype=float))
+    return float(np.trapezoid(np.mean(c**2, axis=0), t))
+
+
+def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: np.ndarray,
+              x0_default: np.ndarray, e_default: np.ndarray | None, c_max: float,
+              rate_max_per_s: float, objective: str = "effort", smoothness: float = 0.0,
+              elastic: bool = False, e_as_decision: bool = False,
+              e_bounds: tuple[float, float] = (-np.inf, np.inf), threshold: float = 0.0,
+              active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4) -> Transcription:
+    """Radau collocation NLP of a generic :class:`StageModel` (see the module notes).
+
+    Parameters
+    ----------
+    stage : StageModel
+    t0, t_end : float
+        Horizon.
+    N : int
+        Intervals.
+    p_default, x0_default : numpy.ndarray
+        Nominal parameters and initial state (unscaled): the default of the NLP parameter.
+    e_default : numpy.ndarray or None
+        (ne, N*d) exogenous samples (the default parameter; or the initial guess when
+        ``e_as_decision``).
+    c_max, rate_max_per_s : float
+        Control bound and rate limit (control units, per second).
+    objective : {"effort", "effort-l1", "peak"}
+    smoothness : float
+        Weight of the mean integral (dc/dt)^2.
+    elastic : bool
+        Slacks on the path constraint; minimise the peak violation, then its integral, then
+        a tiny effort.
+    e_as_decision : bool
+        Make the exogenous samples decisions (bounded by ``e_bounds``) instead of parameters.
+    threshold : float
+        Path-constraint threshold (signal units), where ``active`` (default everywhere).
+
+    Returns
+    -------
+    Transcription
+    """
+    started = time.perf_counter()
+    nx, nz, nc, ne, npar = stage.dims
+    d = DEGREE
+    h = (t_end - t0) / N
+    tau, C, D, B = radau_matrices(d)
     t_grid = t0 + h * np.arange(N + 1)
     t_col = np.array([t_grid[k] + tau[j] * h for k in range(N) for j in range(1, d + 1)])
-    u_fixed_fun = ca.Function("u_fixed", [dae.t], [input_expressions(dae, profile, "none", settings.pressure_breathing)])
-    U_fixed = np.array(u_fixed_fun.map(t_col.size)(t_col))  # nu x (N d)
-    i_cmd = {b: dae.index("u", f"suit_cmd_{b}") for b in bladders}
-    gz_col = U_fixed[dae.index("u", "gz"), :]
-    active = np.ones(t_col.size, dtype=bool)
-    if settings.from_s is not None:
-        active &= t_col >= settings.from_s - 1e-12
-    if settings.above_g is not None:
-        active &= gz_col > settings.above_g
+    x_scale = np.asarray(stage.x_scale, dtype=float)
+    z_scale = np.asarray(stage.z_scale, dtype=float) if nz else np.zeros(0)
+    cw = np.full(nc, 1.0 / nc) if stage.c_weights is None else np.asarray(stage.c_weights, dtype=float)
+    active = np.ones(N * d, dtype=bool) if active is None else np.asarray(active, dtype=bool)
 
-    f = ca.Function("f", [dae.t, dae.x, dae.z, dae.u, dae.p],
-                    [dae.ode, dae.alg, dae.outputs[settings.signal]])
-
-    # decision vector layout
     nw = 0
 
     def take(n):
@@ -231,134 +393,277 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
             ix_x[k, j] = take(nx)
         for j in range(d):
             ix_z[k, j] = take(nz)
-    ix_u = take(ng * (N + 1)).reshape(ng, N + 1)
+    ix_u = take(nc * (N + 1)).reshape(nc, N + 1)
+    ix_e = take(ne * N * d).reshape(N * d, ne).T if e_as_decision else None
     ix_s = take(N * d) if elastic else None
     ix_S = int(take(1)[0]) if elastic else None
-    ix_P = int(take(1)[0]) if (settings.objective == "peak" and not elastic) else None
+    ix_P = int(take(1)[0]) if (objective == "peak" and not elastic) else None
     w_sym = ca.MX.sym("w", nw)
 
-    class _W:  # index the MX decision vector with numpy index arrays
-        def __getitem__(self, idx):
-            return w_sym[[int(i) for i in np.atleast_1d(idx)]] if not isinstance(idx, (int, np.integer)) else w_sym[int(idx)]
+    # parameter vector: model p, x0, exogenous samples
+    p_names = list(stage.p_names) + [f"x0.{n}" for n in stage.x_names]
+    n_P = npar + nx + (0 if e_as_decision else ne * N * d)
+    ix_p_model = np.arange(npar)
+    ix_p_x0 = np.arange(npar, npar + nx)
+    ix_p_e = None if e_as_decision else (npar + nx + np.arange(ne * N * d)).reshape(N * d, ne).T
+    if not e_as_decision:
+        p_names += [f"{stage.e_names[i]}[{k}]" for k in range(N * d) for i in range(ne)]
+    P_sym = ca.MX.sym("p", n_P)
+    P_default = np.zeros(n_P)
+    P_default[ix_p_model] = p_default
+    P_default[ix_p_x0] = x0_default
+    if ix_p_e is not None:
+        P_default[ix_p_e] = e_default
 
-    w = _W()
+    def W(idx):
+        return w_sym[[int(i) for i in np.atleast_1d(idx).ravel()]]
+
     lbx = np.full(nw, -np.inf)
     ubx = np.full(nw, np.inf)
     lbx[ix_u.ravel()] = 0.0
-    ubx[ix_u.ravel()] = settings.max_kPa / U_SCALE_KPA
-    # volumes stay positive
-    vol = np.array([n.startswith("V_") for n in dae.x_names])
+    ubx[ix_u.ravel()] = c_max / U_SCALE_KPA
+    xlb = np.asarray(stage.x_lb, dtype=float) / x_scale
     for k in range(N):
         for j in range(d + 1):
-            lbx[ix_x[k, j][vol]] = 1e-3
-    lbx[ix_x[0, 0]] = ubx[ix_x[0, 0]] = np.asarray(dae.x_rest) / x_scale
+            lbx[ix_x[k, j]] = xlb
+    if e_as_decision:
+        lbx[ix_e.ravel()] = e_bounds[0]
+        ubx[ix_e.ravel()] = e_bounds[1]
     if elastic:
         lbx[ix_s] = 0.0
         lbx[ix_S] = 0.0
-        ubx[ix_s[~active]] = 0.0
     if ix_P is not None:
         lbx[ix_P] = 0.0
-        ubx[ix_P] = settings.max_kPa / U_SCALE_KPA
+        ubx[ix_P] = c_max / U_SCALE_KPA
 
     # --- one interval as an SX function, mapped over the N intervals ----------------
-    nu = U_fixed.shape[0]
     Xs = ca.SX.sym("X", nx, d + 1)  # scaled
     Zs = ca.SX.sym("Z", nz, d)
-    ua = ca.SX.sym("ua", ng)  # scaled commands at the interval ends
-    ub = ca.SX.sym("ub", ng)
-    Uf = ca.SX.sym("Uf", nu, d)  # fixed inputs at the collocation points
+    ua = ca.SX.sym("ua", nc)  # scaled controls at the interval ends
+    ub = ca.SX.sym("ub", nc)
+    Es = ca.SX.sym("E", ne, d)
     tc = ca.SX.sym("tc", d)
+    Ps = ca.SX.sym("P", npar)
     Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
     res, sigs, eff = [], [], 0
     for j in range(1, d + 1):
-        u_g = [(ua[i] + tau[j] * (ub[i] - ua[i])) * U_SCALE_KPA for i in range(ng)]
-        u_list = [Uf[m, j - 1] for m in range(nu)]
-        for i, grp in enumerate(groups):
-            for b in grp:
-                u_list[i_cmd[b]] = units.convert(u_g[i], "kPa", "mmHg")
+        cj = (ua + tau[j] * (ub - ua)) * U_SCALE_KPA
         zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
-        ode, alg, sig = f(tc[j - 1], Xk[j], zk, ca.vertcat(*u_list), p_val)
+        ode, alg, sig = stage.f(tc[j - 1], Xk[j], zk, cj, Es[:, j - 1], Ps)
         xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
         res.append((h * ode - xp) / x_scale)
         if nz:
-            res.append(alg / 10.0)  # mmHg residuals
+            res.append(alg / stage.alg_scale)
         sigs.append(sig)
-        eff = eff + h * B[j] * sum(len(grp) * ui**2 for ui, grp in zip(u_g, groups)) / len(bladders)
+        integrand = ca.dot(ca.DM(cw), cj if objective == "effort-l1" else cj**2)
+        eff = eff + h * B[j] * integrand
     x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
-    F_int = ca.Function("interval", [Xs, Zs, ua, ub, Uf, tc],
-                        [ca.vertcat(*res), x_end, ca.vertcat(*sigs), eff])
+    F_int = ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, Ps],
+                        [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
     F_map = F_int.map(N, "serial")
-    Xall = ca.horzcat(*[w[ix_x[k, j]] for k in range(N) for j in range(d + 1)])
-    Zall = ca.horzcat(*[w[ix_z[k, j]] for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
-    UA = ca.horzcat(*[w[ix_u[:, k]] for k in range(N)])
-    UB = ca.horzcat(*[w[ix_u[:, k + 1]] for k in range(N)])
-    UF = ca.DM(U_fixed)
+    F_eff = ca.Function("interval_effort", [ua, ub], [eff]).map(N, "serial")
+    Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
+    Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
+    UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
+    UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
+    if e_as_decision:
+        E = ca.reshape(W(ix_e.T), ne, N * d)
+    else:
+        E = ca.reshape(P_sym[[int(i) for i in ix_p_e.T.ravel()]], ne, N * d)
     TC = ca.DM(t_col.reshape(N, d).T)
-    R, XE, SIG, EFF = F_map(Xall, Zall, UA, UB, UF, TC)
+    Pm = P_sym[[int(i) for i in ix_p_model]] if npar else ca.MX(0, 1)
+    R, XE, SIG = F_map(Xall, Zall, UA, UB, E, TC, ca.repmat(Pm, 1, N))
     sig_all = ca.vec(SIG)  # collocation order
-    effort = ca.sum2(EFF)
-    g = [ca.vec(R)]
-    lbg = [0.0] * (R.numel())
-    ubg = [0.0] * (R.numel())
+    effort = ca.sum2(F_eff(UA, UB))
+
+    g, lbg, ubg, ig = [], [], [], {}
+    ng_now = 0
+
+    def add(expr, lo, hi, key):
+        nonlocal ng_now
+        n = expr.numel()
+        g.append(expr)
+        lbg.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)))
+        ubg.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)))
+        ig[key] = np.arange(ng_now, ng_now + n)
+        ng_now += n
+
+    add(ca.vec(R), 0.0, 0.0, "dyn")
     if N > 1:
-        nxt = ca.horzcat(*[w[ix_x[k + 1, 0]] for k in range(N - 1)])
-        g.append(ca.vec(XE[:, :N - 1] - nxt))
-        lbg += [0.0] * (nx * (N - 1))
-        ubg += [0.0] * (nx * (N - 1))
-    act = np.flatnonzero(active)
-    if act.size:
-        viol = sig_all[act.tolist()] - settings.min_mmHg
-        if elastic:
-            viol = viol + w[ix_s[act]] * CONSTRAINT_SCALE_MMHG
-        g.append(viol / CONSTRAINT_SCALE_MMHG)
-        lbg += [0.0] * act.size
-        ubg += [np.inf] * act.size
-    # rate limit on the command, linear
-    du = ca.vertcat(*[w[ix_u[i, k + 1]] - w[ix_u[i, k]] for i in range(ng) for k in range(N)]) * U_SCALE_KPA
-    rmax = settings.rate_limit_kPa_per_s * h
-    g.append(du / (rmax if rmax > 0 else 1.0))
-    lbg += [-1.0] * du.numel()
-    ubg += [1.0] * du.numel()
-    smooth = settings.smoothness * ca.sumsqr(du) / h / ng  # bladder-group mean, like the effort
-    J_ref = settings.max_kPa**2 * (t_end - t0)
+        nxt = ca.horzcat(*[W(ix_x[k + 1, 0]) for k in range(N - 1)])
+        add(ca.vec(XE[:, :N - 1] - nxt), 0.0, 0.0, "cont")
+    else:
+        ig["cont"] = np.zeros(0, dtype=int)
+    add(W(ix_x[0, 0]) - P_sym[[int(i) for i in ix_p_x0]] / ca.DM(x_scale), 0.0, 0.0, "x0")
+    sig_g = sig_all / CONSTRAINT_SCALE_MMHG
     if elastic:
-        s = w[ix_s] * CONSTRAINT_SCALE_MMHG
+        sig_g = sig_g + W(ix_s)
+    add(sig_g, np.where(active, threshold / CONSTRAINT_SCALE_MMHG, -np.inf), np.inf, "sig")
+    # rate limit on the control, linear, scaled by the build-time rate * h
+    du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(nc) for k in range(N)]) * U_SCALE_KPA
+    rmax = rate_max_per_s * h if rate_max_per_s > 0 else 1.0
+    add(du / rmax, -rate_max_per_s * h / rmax, rate_max_per_s * h / rmax, "rate")
+    smooth = smoothness * ca.sumsqr(du) / h / nc
+    J_ref = (c_max if objective == "effort-l1" else c_max**2) * (t_end - t0)
+    ig["elastic"] = ig["peak"] = None
+    if elastic:
+        s = W(ix_s) * CONSTRAINT_SCALE_MMHG
         qw = np.tile(h * B[1:], N)
         s_int = ca.dot(ca.DM(qw), s)
-        g.append(w[ix_S] - w[ix_s])
-        lbg += [0.0] * (N * d)
-        ubg += [np.inf] * (N * d)
-        obj = w[ix_S] + 0.1 * s_int / CONSTRAINT_SCALE_MMHG / (t_end - t0) + elastic_effort_weight * (effort + smooth) / J_ref
+        add(w_sym[ix_S] - W(ix_s), 0.0, np.inf, "elastic")
+        ubx[ix_s[~active]] = 0.0
+        obj = w_sym[ix_S] + 0.1 * s_int / CONSTRAINT_SCALE_MMHG / (t_end - t0) \
+            + elastic_effort_weight * (effort + smooth) / J_ref
     elif ix_P is not None:
-        g.append(ca.repmat(w[ix_P], ng * (N + 1), 1) - w[ix_u.ravel()])
-        lbg += [0.0] * (ng * (N + 1))
-        ubg += [np.inf] * (ng * (N + 1))
-        obj = w[ix_P] + 1e-3 * (effort + smooth) / J_ref
+        add(ca.repmat(w_sym[ix_P], nc * (N + 1), 1) - W(ix_u.ravel()), 0.0, np.inf, "peak")
+        obj = w_sym[ix_P] + 1e-3 * (effort + smooth) / J_ref
     else:
         obj = (effort + smooth) / J_ref
-    sig_expr = [sig_all]
-    nlp = {"x": w_sym, "f": obj, "g": ca.vertcat(*g)}
-    effort_fun = ca.Function("effort", [w_sym], [effort])
-    signal_fun = ca.Function("signal", [w_sym], [ca.vertcat(*sig_expr)])
+    nlp = {"x": w_sym, "p": P_sym, "f": obj, "g": ca.vertcat(*g)}
     tr = Transcription(
-        dae=dae, profile=profile, settings=settings, t0=t0, t_end=t_end, N=N, h=h, groups=groups,
-        t_grid=t_grid, t_colloc=t_col, active=active, nlp=nlp, lbx=lbx, ubx=ubx,
-        lbg=np.array(lbg), ubg=np.array(ubg), elastic=elastic, ix_x=ix_x, ix_z=ix_z, ix_u=ix_u,
-        ix_s=ix_s, ix_S=ix_S, ix_P=ix_P, x_scale=x_scale, z_scale=z_scale,
-        effort_fun=effort_fun, signal_fun=signal_fun,
+        stage=stage, t0=t0, t_end=t_end, N=N, h=h, t_grid=t_grid, t_colloc=t_col, nlp=nlp,
+        lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg), p_names=p_names,
+        p_default=P_default, ix_p_model=ix_p_model, ix_p_x0=ix_p_x0, ix_p_e=ix_p_e, elastic=elastic,
+        objective=objective, ix_x=ix_x, ix_z=ix_z, ix_u=ix_u, ix_s=ix_s, ix_S=ix_S, ix_P=ix_P,
+        ix_e=ix_e, ig_dyn=ig["dyn"], ig_cont=ig["cont"], ig_x0=ig["x0"], ig_sig=ig["sig"],
+        ig_rate=ig["rate"], ig_elastic=ig["elastic"], ig_peak=ig["peak"], E=E,
+        effort_fun=ca.Function("effort", [w_sym], [effort]),
+        signal_fun=ca.Function("signal", [w_sym, P_sym], [sig_all]),
+        J_ref=J_ref, c_max=c_max,
     )
-    tr.info["J_ref"] = J_ref
+    tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
     tr.build_s = time.perf_counter() - started
     return tr
 
 
-def make_solver(tr: Transcription, verbose: bool = False) -> ca.Function:
-    """IPOPT (MUMPS, exact Hessian) on the transcription."""
+def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[list[str]],
+                      g_as_decision: bool = False) -> StageModel:
+    """The beat-averaged circulation DAE as a :class:`StageModel`.
+
+    Controls: one suit command (kPa) per bladder group; exogenous: ``[gz, pbg]`` (G, mmHg),
+    or ``[gz]`` with pressure breathing following its G law when G is a decision;
+    parameters ``dae.p``; path signal ``dae.outputs[settings.signal]``.
+    """
+    if settings.signal not in dae.outputs:
+        raise ValueError(f"unknown constraint signal {settings.signal!r}")
+    ng = len(groups)
+    c = ca.SX.sym("c", ng)
+    e = ca.SX.sym("e", 1 if g_as_decision else 2)
+    gz = e[0]
+    if g_as_decision:
+        pbg = suit_laws.pressure_breathing(dae.spec.suit, gz) if settings.pressure_breathing else ca.SX(0)
+    else:
+        pbg = e[1]
+    group_of = {b: i for i, grp in enumerate(groups) for b in grp}
+    u = []
+    for name in dae.u_names:
+        if name == "gz":
+            u.append(gz)
+        elif name == "pbg":
+            u.append(pbg)
+        elif name.startswith("suit_cmd_"):
+            u.append(units.convert(c[group_of[name[len("suit_cmd_"):]]], "kPa", "mmHg"))
+        else:
+            raise ValueError(f"input {name!r} of the DAE has no role in the optimisation")
+    fd = ca.Function("dae", [dae.t, dae.x, dae.z, dae.u, dae.p],
+                     [dae.ode, dae.alg, dae.outputs[settings.signal]])
+    ode, alg, sig = fd(dae.t, dae.x, dae.z, ca.vertcat(*u), dae.p)
+    f = ca.Function("stage", [dae.t, dae.x, dae.z, c, e, dae.p], [ode, alg, sig])
+    n_bl = sum(len(g) for g in groups)
+    x_lb = np.array([1e-3 if n.startswith("V_") else -np.inf for n in dae.x_names])
+    return StageModel(
+        f=f, x_scale=np.asarray(dae.x_nominal, dtype=float),
+        z_scale=np.asarray(dae.z_nominal, dtype=float) if dae.z.numel() else np.zeros(0),
+        x_lb=x_lb,
+        alg_scale=10.0, c_weights=np.array([len(g) / n_bl for g in groups]),
+        x_names=list(dae.x_names), e_names=["gz"] if g_as_decision else ["gz", "pbg"],
+        p_names=list(dae.p_names),
+    )
+
+
+def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSettings,
+                        t0: float, t_end: float, elastic: bool = False,
+                        elastic_effort_weight: float = 1e-4, g_as_decision: bool = False,
+                        g_bounds: tuple[float, float] = (-3.0, 12.0)) -> Transcription:
+    """Build the parametric collocation NLP of a suit-schedule problem (module notes).
+
+    Parameters
+    ----------
+    dae : CirculationDAE
+        Beat-averaged.
+    profile : GProfile
+        G(t): the default of the G samples (or their initial guess with ``g_as_decision``).
+    settings : OCPSettings
+    t0, t_end : float
+        Horizon, s.
+    elastic : bool
+        Add slacks on the path constraint and minimise the peak violation (then its
+        integral, then a tiny effort) instead of the objective.
+    g_as_decision : bool
+        G at the collocation points becomes a decision (``tr.ix_e``, symbol ``tr.E``),
+        bounded by ``g_bounds``; the hook for maneuver-limit problems.
+
+    Returns
+    -------
+    Transcription
+    """
+    bladders = list(dae.spec.suit.bladders)
+    if not bladders:
+        raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
+    if dae.x_rest is None:
+        raise ValueError("the DAE has no resting state")
+    groups = [bladders] if settings.bladders == "shared" else [[b] for b in bladders]
+    stage = circulation_stage(dae, settings, groups, g_as_decision)
+    N = int(settings.intervals)
+    # exogenous samples of the profile at the collocation times (as in Transcription.exogenous)
+    h = (t_end - t0) / N
+    tau = radau_matrices()[0]
+    t_col = np.array([t0 + h * k + tau[j] * h for k in range(N) for j in range(1, DEGREE + 1)])
+    fu = ca.Function("u_fixed", [dae.t], [input_expressions(dae, profile, "none", settings.pressure_breathing)])
+    U = np.array(fu.map(t_col.size)(t_col))
+    E0 = U[[dae.index("u", "gz"), dae.index("u", "pbg")], :]
+    active = np.ones(t_col.size, dtype=bool)
+    if settings.from_s is not None:
+        active &= t_col >= settings.from_s - 1e-12
+    if settings.above_g is not None:
+        active &= E0[0] > settings.above_g
+    tr = collocate(stage, t0, t_end, N, p_default=dae.p_values, x0_default=np.asarray(dae.x_rest),
+                   e_default=None if g_as_decision else E0, c_max=settings.max_kPa,
+                   rate_max_per_s=settings.rate_limit_kPa_per_s, objective=settings.objective,
+                   smoothness=settings.smoothness, elastic=elastic, e_as_decision=g_as_decision,
+                   e_bounds=g_bounds, threshold=settings.min_mmHg, active=active,
+                   elastic_effort_weight=elastic_effort_weight)
+    tr.dae, tr.profile, tr.settings, tr.groups = dae, profile, settings, groups
+    tr.info["J_ref"] = tr.J_ref
+    return tr
+
+
+def linear_solver() -> str:
+    """The IPOPT linear solver to use: HSL ma57 (then ma27) when its library loads, else MUMPS."""
+    import ctypes
+
+    for lib in ("libhsl.so", "libcoinhsl.so", "libhsl.dylib", "libcoinhsl.dylib"):
+        try:
+            ctypes.CDLL(lib)
+        except OSError:
+            continue
+        return "ma57"
+    return "mumps"
+
+
+def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = False,
+                linear: str | None = None) -> ca.Function:
+    """IPOPT (exact Hessian; MUMPS unless HSL is installed) on the parametric NLP.
+
+    With ``warm_start`` IPOPT starts from the given primal AND dual point
+    (``warm_start_init_point``) with small bound pushes: re-solves after a parameter or
+    profile change.
+    """
     opts = {
-        "ipopt.linear_solver": "mumps",
+        "ipopt.linear_solver": linear or linear_solver(),
         "ipopt.hessian_approximation": "exact",
-        "ipopt.tol": tr.settings.tol,
-        "ipopt.max_iter": int(tr.settings.max_iter),
+        "ipopt.tol": tr.settings.tol if tr.settings else 1e-8,
+        "ipopt.max_iter": int(tr.settings.max_iter) if tr.settings else 1000,
         "ipopt.print_level": 5 if verbose else 0,
         "ipopt.sb": "yes",
         "ipopt.mu_strategy": "adaptive",
@@ -368,4 +673,7 @@ def make_solver(tr: Transcription, verbose: bool = False) -> ca.Function:
         "ipopt.perturb_always_cd": "yes",
         "print_time": False,
     }
+    if warm_start:
+        opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                     "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)
