@@ -127,3 +127,103 @@ def test_unknown_keys(tmp_path, capsys, section, key):
         load_optimization_problem(p)
     assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
     assert key in capsys.readouterr().err
+
+
+# --- parametric NLP -------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def small_tr():
+    from antig.model.dae import build_dae
+    from antig.ocp.transcription import build_transcription
+
+    op = load_optimization_problem(ROR, intervals=10)
+    dae = build_dae(op.problem.model, "beat-averaged")
+    t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
+    return op, dae, build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+
+
+def test_parameter_vector_recomputes_rest_state(small_tr):
+    import casadi as ca
+
+    op, dae, tr = small_tr
+    assert [tr.p_names[i] for i in tr.ix_p_model] == dae.p_names
+    assert np.array_equal(tr.p_default[tr.ix_p_model], dae.p_values)
+    assert np.array_equal(tr.p_default[tr.ix_p_x0], dae.x_rest)
+    iA = dae.index("p", "walls.arteries.A")
+    A_new = 1.1 * dae.p_values[iA]
+    P = tr.parameter_vector({"walls.arteries.A": A_new})
+    assert P[tr.ix_p_model][iA] == A_new
+    x0 = P[tr.ix_p_x0]
+    assert np.abs(x0 - dae.x_rest).max() > 1e-3  # the stiffer arteries move the resting state
+    # independent check: the new initial state is an equilibrium of the DAE at 1 G, no suit,
+    # with the new parameters (tolerance: rest_state's Newton tolerance 1e-10 times 1e3)
+    z = ca.rootfinder("z", "newton", ca.Function("g", [dae.z], [ca.substitute(
+        dae.function()(0.0, x0, dae.z, dae.u_rest(), P[tr.ix_p_model])[1], dae.t, 0.0)]))(dae.z_rest)
+    ode = np.array(dae.function()(0.0, x0, z, dae.u_rest(), P[tr.ix_p_model])[0]).ravel()
+    assert np.abs(ode).max() < 1e-7
+    with pytest.raises(KeyError, match="walls.nope.A"):
+        tr.parameter_vector({"walls.nope.A": 1.0})
+
+
+def test_profile_samples_are_parameters(small_tr):
+
+    op, dae, tr = small_tr
+    gz = tr.p_default[tr.ix_p_e][0]
+    assert np.allclose(gz, op.problem.profile(tr.t_colloc), atol=1e-9)
+    prof = op.problem.profile
+    P = tr.parameter_vector(profile=prof)
+    assert np.array_equal(P, tr.p_default)
+
+
+def test_g_as_decision_hook(small_tr):
+    """G as decisions fixed (lbx = ubx) to the samples gives the same constraints as G as parameters."""
+    import casadi as ca
+
+    from antig.ocp.transcription import build_transcription
+
+    op, dae, tr = small_tr
+    st = replace_settings(op.settings, pressure_breathing=False)
+    tr_g = build_transcription(dae, op.problem.profile, st, tr.t0, tr.t_end, g_as_decision=True)
+    assert tr_g.ix_e.shape == (1, tr.t_colloc.size) and tr_g.ix_p_e is None
+    rng = np.random.default_rng(0)
+    w = rng.uniform(0.5, 1.5, tr.n_w)
+    w_g = np.zeros(tr_g.n_w)
+    # the decision layouts agree except for the G block inserted after the commands
+    keep = np.setdiff1d(np.arange(tr_g.n_w), tr_g.ix_e.ravel())
+    w_g[keep] = w
+    w_g[tr_g.ix_e[0]] = tr.p_default[tr.ix_p_e][0]
+    g1 = np.array(ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])(w, tr.p_default)).ravel()
+    g2 = np.array(ca.Function("g", [tr_g.nlp["x"], tr_g.nlp["p"]], [tr_g.nlp["g"]])(w_g, tr_g.p_default)).ravel()
+    assert np.allclose(g1, g2, rtol=1e-12, atol=1e-12)
+
+
+def replace_settings(st, **kw):
+    from dataclasses import replace
+
+    return replace(st, **kw)
+
+
+@pytest.mark.slow
+def test_resolve_without_rebuild_matches_fresh_build():
+    """A parameter change through P (warm start) equals a solve of an NLP built with the new values."""
+    from antig.ocp.solve import ProtectionOCP
+    from antig.ocp.transcription import build_transcription, variant_dae
+
+    ocp = ProtectionOCP(ROR, intervals=N_COARSE)
+    r0 = ocp.solve(backoff=False)
+    iA = ocp.dae.index("p", "walls.arteries.A")
+    new = {"walls.arteries.A": 1.05 * ocp.dae.p_values[iA]}
+    r1 = ocp.solve(params=new, warm_start=r0, backoff=False)
+    assert r0.status == r1.status == "optimal"
+    assert r1.solver["iterations"] < r0.solver["iterations"]
+    fresh = ProtectionOCP(ROR, intervals=N_COARSE)
+    fresh.dae = variant_dae(fresh.dae, new)
+    fresh.transcription = build_transcription(fresh.dae, fresh.problem.problem.profile, fresh.problem.settings,
+                                              fresh.t0, fresh.t_end)
+    fresh._solvers = {}
+    r2 = fresh.solve(backoff=False)
+    assert np.array_equal(r2.nlp_solution["p"], r1.nlp_solution["p"])
+    # both are IPOPT optima of the same NLP (tol 1e-6 on the scaled problem): objectives
+    # agree to ~1e-6 relative; the parameter moved the objective by much more
+    assert abs(r1.objective - r2.objective) < 1e-4 * r2.objective
+    assert abs(r1.objective - r0.objective) > 1e-3 * r0.objective
