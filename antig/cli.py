@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
@@ -48,10 +49,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem, suit_override=args.suit, fidelity_override=args.fidelity)
     if problem.suit == "optimize":
-        raise ValueError(
-            f"{problem.file}: the suit schedule is to be optimised: run antig solve, or "
-            "simulate with --suit none|standard|FILE.csv"
-        )
+        print(f"antig simulate: {problem.file.name} is an optimisation problem (antig solve); "
+              "simulating its standard G-valve baseline", flush=True)
+        problem = replace(problem, suit="standard")
     out = Path(args.out)
     print(f"antig simulate: {problem.name} ({problem.profile.describe()}; suit "
           f"{problem.suit if isinstance(problem.suit, str) else 'schedule'}; {problem.fidelity}; "
@@ -206,8 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "examples:\n"
-            "  antig solve problems/ror-7g-optimize.toml --out out/solve\n"
-            "  antig solve problems/ror-7g-optimize.toml --out out/solve --intervals 60 --verbose\n"
+            "  antig solve problems/ror-7g.toml --out out/solve\n"
+            "  antig solve problems/ror-7g.toml --out out/solve --intervals 60 --verbose\n"
             "  antig simulate out/solve/simulate.toml --out out/check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -25,7 +25,8 @@ and the simulation grid::
 
 The optimisation sections (``[constraint]``, ``[objective]``, ``[solver]``, and the suit
 keys ``bladders``, ``max_kPa``/``max_psi``, ``rate_limit_kPa_per_s``) are read and
-validated by :mod:`antig.ocp` (``antig solve``); a simulation ignores them. Keys carry
+validated by :mod:`antig.ocp` (``antig solve``); a simulation ignores them. ``[suit]
+delay_s`` (the suit hardware's delay, s) replaces the model's for both. Keys carry
 their unit in their name (``_s``, ``_g``, ``_g_per_s``, ``_kPa``, ...). Unknown
 sections or keys, wrong types and unphysical values stop with :class:`ProblemFileError`
 naming the file and the key.
@@ -34,7 +35,7 @@ naming the file and the key.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +52,7 @@ SCHEMA = "antig-problem/1"
 OPTIMIZATION_SECTIONS = {"constraint", "objective", "solver", "maneuver", "sensitivity"}
 _TOP_KEYS = {"schema", "name", "description", "model", "fidelity", "profile", "suit", "simulation"} | OPTIMIZATION_SECTIONS
 _SUIT_OPT_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s"}
-_SUIT_KEYS = {"schedule", "pressure_breathing"} | _SUIT_OPT_KEYS
+_SUIT_KEYS = {"schedule", "pressure_breathing", "delay_s"} | _SUIT_OPT_KEYS
 _SIM_KEYS = {"t_end_s", "dt_s"}
 
 
@@ -193,6 +194,12 @@ def load_problem(name_or_path: str | Path, suit_override: str | None = None,
     schedule = suit_override or suit_table.get("schedule", "none")
     if not isinstance(schedule, str):
         _fail(path, "[suit] key 'schedule'", f"expected a string, got {schedule!r}")
+    if "delay_s" in suit_table:
+        # the suit hardware's delay (overrides the model's, for simulation and optimisation)
+        delay = _number(path, "[suit] key 'delay_s'", suit_table["delay_s"], -1.0, 10.0)
+        if delay < 0:
+            _fail(path, "[suit] key 'delay_s'", f"value {delay} is negative")
+        model = replace(model, suit=replace(model.suit, delay=delay))
     pbg = suit_table.get("pressure_breathing", False)
     if not isinstance(pbg, bool):
         _fail(path, "[suit] key 'pressure_breathing'", f"expected true or false, got {pbg!r}")

@@ -70,3 +70,23 @@ def test_toy_parameter_layout(toy):
     assert tr.nlp["p"].numel() == tr.p_default.size == 1 + 2 + 3 * N
     assert tr.p_names[:3] == ["b", "x0.pos", "x0.vel"]
     assert tr.p_names[3] == "a[0]" and tr.ix_p_e.shape == (1, 3 * N)
+
+
+def test_toy_multiple_shooting_matches_closed_form():
+    """The same toy by multiple shooting (one Radau step per interval): same closed form."""
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 2)
+    c = ca.SX.sym("c", 1)
+    f = ca.Function("toy", [t, x, ca.SX.sym("z", 0), c, ca.SX.sym("e", 0), ca.SX.sym("p", 0)],
+                    [ca.vertcat(x[1], c), ca.SX(0, 1), x[0] + x[1]])
+    stage = StageModel(f=f, x_scale=np.ones(2), z_scale=np.zeros(0), x_lb=np.full(2, -np.inf), x_names=["pos", "vel"])
+    tr = collocate(stage, 0.0, 1.0, N, p_default=np.zeros(0), x0_default=np.zeros(2), e_default=np.zeros((0, 3 * N)),
+                   c_max=10.0, rate_max_per_s=100.0, threshold=1.0, shooting=True)
+    assert tr.ix_x.shape == (N, 1, 2)  # states only at the interval starts
+    lbg, ubg = tr.signal_bounds(1.0, tr.t_colloc >= 1.0 - 1e-12)
+    S = make_solver(tr)
+    sol = S(x0=np.zeros(tr.n_w), p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+    assert S.stats()["return_status"] == "Solve_Succeeded"
+    w = np.array(sol["x"]).ravel()
+    assert abs(float(tr.effort_fun(w)) - 3 / 7) < 1e-6 * 3 / 7  # tolerance as in the module notes
+    assert np.abs(tr.commands_kPa(w)[0] - 3 * (2 - tr.t_grid) / 7).max() < 1e-4

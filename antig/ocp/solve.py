@@ -38,6 +38,8 @@ __all__ = ["OptimizationProblem", "OptimizationResult", "ProtectionOCP", "load_o
            "solve_problem", "SIGNALS", "schedule_from_knots"]
 
 SIGNALS = ("p_eye", "p_eye_sys", "p_arch", "p_brain")
+OBJECTIVES = ("effort", "effort-l1", "peak")
+TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
 _SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter"}
@@ -196,7 +198,7 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         else:
             raw[key] = val
     suit = raw.get("suit", {})
-    _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing"})
+    _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing", "delay_s"})
     if suit.get("schedule") != "optimize":
         _fail(path, "[suit] key 'schedule'", f"expected \"optimize\" for antig solve, got {suit.get('schedule')!r}")
     con = raw.get("constraint")
@@ -221,8 +223,8 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if "above_g" in con:
         st.above_g = _num(path, "[constraint] key 'above_g'", con["above_g"], -20, 20)
     kind = obj.get("kind", "effort")
-    if kind not in ("effort", "peak"):
-        _fail(path, "[objective] key 'kind'", f"{kind!r} is not 'effort' or 'peak'")
+    if kind not in OBJECTIVES:
+        _fail(path, "[objective] key 'kind'", f"{kind!r} is not one of {', '.join(OBJECTIVES)}")
     st.objective = kind
     st.smoothness = _num(path, "[objective] key 'smoothness'", obj.get("smoothness", 1e-3), 0, 1e6)
     bl = suit.get("bladders", "shared")
@@ -240,8 +242,9 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
             val = _num(path, f"[suit] key {k1!r}", suit.get(k1, default), 0, 1e4)
         setattr(st, "max_kPa" if base == "max" else "rate_limit_kPa_per_s", float(val))
     tr = sol.get("transcription", "collocation")
-    if tr != "collocation":
-        _fail(path, "[solver] key 'transcription'", f"{tr!r}: only 'collocation' (Radau, degree 3) is implemented")
+    if tr not in TRANSCRIPTIONS:
+        _fail(path, "[solver] key 'transcription'", f"{tr!r} is not one of {', '.join(TRANSCRIPTIONS)}")
+    st.transcription = tr
     st.intervals = _num(path, "[solver] key 'intervals'", sol.get("intervals", 150), 2, 5000, integer=True)
     if intervals is not None:
         st.intervals = int(intervals)

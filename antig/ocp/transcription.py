@@ -13,7 +13,9 @@ Two layers:
 
 Transcription:
 
-* horizon [t0, t_end] cut into N equal intervals of length h; Radau IIA collocation of
+* horizon [t0, t_end] cut into N intervals (uniform, or from :func:`mesh`: the circulation
+  problems put interval boundaries on the G profile's knots and on the constraint's start
+  ``from_s``); Radau IIA collocation of
   degree 3 on every interval: x at the interval start and at the 3 collocation points,
   z at the collocation points only; ODE and algebraic equations at the collocation
   points; continuity joins the end of an interval (its last Radau point, tau = 1) to the
@@ -81,7 +83,7 @@ from ..simulate import input_expressions
 
 __all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", "collocate",
            "circulation_stage", "effort_of", "make_solver", "U_SCALE_KPA", "CONSTRAINT_SCALE_MMHG",
-           "DEGREE", "radau_matrices", "linear_solver", "variant_dae"]
+           "DEGREE", "radau_matrices", "linear_solver", "variant_dae", "mesh"]
 
 DEGREE = 3
 #: command scaling (kPa per unit decision)
@@ -125,6 +127,7 @@ class StageModel:
     z_scale: np.ndarray
     x_lb: np.ndarray  # lower bounds of the (unscaled) states, -inf where none
     alg_scale: float = 10.0
+    z_guess: np.ndarray | None = None  # algebraic variables' guess for shooting (default z_scale)
     c_weights: np.ndarray | None = None  # weight of each control in the effort (default 1/nc)
     x_names: list[str] = field(default_factory=list)
     e_names: list[str] = field(default_factory=list)
@@ -278,10 +281,10 @@ class Transcription:
         w = np.zeros(self.n_w)
         tau = radau_matrices()[0]
         for k in range(self.N):
-            for j in range(DEGREE + 1):
-                t = self.t_grid[k] + tau[j] * self.h
+            for j in range(self.ix_x.shape[1]):
+                t = self.t_grid[k] + tau[j] * (self.t_grid[k + 1] - self.t_grid[k])
                 w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.stage.x_scale
-                if j > 0 and self.ix_z.shape[2]:
+                if j > 0 and self.ix_z.shape[1] and self.ix_z.shape[2]:
                     w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.stage.z_scale
         for i in range(self.N + 1):
             w[self.ix_u[:, i]] = np.clip(np.asarray(u_of_t(self.t_grid[i])), 0, self.c_max) / U_SCALE_KPA
@@ -334,7 +337,8 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
               rate_max_per_s: float, objective: str = "effort", smoothness: float = 0.0,
               elastic: bool = False, e_as_decision: bool = False,
               e_bounds: tuple[float, float] = (-np.inf, np.inf), threshold: float = 0.0,
-              active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4) -> Transcription:
+              active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4,
+              t_grid: np.ndarray | None = None, shooting: bool = False) -> Transcription:
     """Radau collocation NLP of a generic :class:`StageModel` (see the module notes).
 
     Parameters
@@ -361,6 +365,16 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         Make the exogenous samples decisions (bounded by ``e_bounds``) instead of parameters.
     threshold : float
         Path-constraint threshold (signal units), where ``active`` (default everywhere).
+    t_grid : numpy.ndarray, optional
+        N + 1 increasing interval boundaries from t0 to t_end (default uniform), e.g. from
+        :func:`mesh`.
+    shooting : bool
+        Multiple shooting instead of collocation: the decisions are the states at the
+        interval starts and the controls; each interval is integrated by ONE step of the
+        same Radau IIA method (order 5), its stage values found by Newton's method inside
+        the NLP function (``casadi.rootfinder``, derivatives by the implicit-function
+        theorem); the path constraint holds at that step's stage points (the same points
+        as the collocation). Same discrete solution as collocation, a smaller and denser NLP.
 
     Returns
     -------
@@ -369,10 +383,13 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     started = time.perf_counter()
     nx, nz, nc, ne, npar = stage.dims
     d = DEGREE
-    h = (t_end - t0) / N
     tau, C, D, B = radau_matrices(d)
-    t_grid = t0 + h * np.arange(N + 1)
-    t_col = np.array([t_grid[k] + tau[j] * h for k in range(N) for j in range(1, d + 1)])
+    t_grid = t0 + (t_end - t0) / N * np.arange(N + 1) if t_grid is None else np.asarray(t_grid, dtype=float)
+    if t_grid.size != N + 1 or np.any(np.diff(t_grid) <= 0):
+        raise ValueError("t_grid must hold N + 1 increasing times")
+    hk = np.diff(t_grid)
+    h = float(hk.max())
+    t_col = np.array([t_grid[k] + tau[j] * hk[k] for k in range(N) for j in range(1, d + 1)])
     x_scale = np.asarray(stage.x_scale, dtype=float)
     z_scale = np.asarray(stage.z_scale, dtype=float) if nz else np.zeros(0)
     cw = np.full(nc, 1.0 / nc) if stage.c_weights is None else np.asarray(stage.c_weights, dtype=float)
@@ -386,12 +403,13 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         nw += n
         return idx
 
-    ix_x = np.zeros((N, d + 1, nx), dtype=int)
-    ix_z = np.zeros((N, d, nz), dtype=int)
+    n_node = 1 if shooting else d + 1
+    ix_x = np.zeros((N, n_node, nx), dtype=int)
+    ix_z = np.zeros((N, 0 if shooting else d, nz), dtype=int)
     for k in range(N):
-        for j in range(d + 1):
+        for j in range(n_node):
             ix_x[k, j] = take(nx)
-        for j in range(d):
+        for j in range(ix_z.shape[1]):
             ix_z[k, j] = take(nz)
     ix_u = take(nc * (N + 1)).reshape(nc, N + 1)
     ix_e = take(ne * N * d).reshape(N * d, ne).T if e_as_decision else None
@@ -424,7 +442,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     ubx[ix_u.ravel()] = c_max / U_SCALE_KPA
     xlb = np.asarray(stage.x_lb, dtype=float) / x_scale
     for k in range(N):
-        for j in range(d + 1):
+        for j in range(n_node):
             lbx[ix_x[k, j]] = xlb
     if e_as_decision:
         lbx[ix_e.ravel()] = e_bounds[0]
@@ -443,6 +461,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     ub = ca.SX.sym("ub", nc)
     Es = ca.SX.sym("E", ne, d)
     tc = ca.SX.sym("tc", d)
+    hs = ca.SX.sym("h")
     Ps = ca.SX.sym("P", npar)
     Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
     res, sigs, eff = [], [], 0
@@ -451,19 +470,36 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
         ode, alg, sig = stage.f(tc[j - 1], Xk[j], zk, cj, Es[:, j - 1], Ps)
         xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
-        res.append((h * ode - xp) / x_scale)
+        res.append((hs * ode - xp) / x_scale)
         if nz:
             res.append(alg / stage.alg_scale)
         sigs.append(sig)
         integrand = ca.dot(ca.DM(cw), cj if objective == "effort-l1" else cj**2)
-        eff = eff + h * B[j] * integrand
+        eff = eff + hs * B[j] * integrand
     x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
-    F_int = ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, Ps],
+    F_int = ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, hs, Ps],
                         [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
-    F_map = F_int.map(N, "serial")
-    F_eff = ca.Function("interval_effort", [ua, ub], [eff]).map(N, "serial")
-    Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
-    Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
+    F_eff = ca.Function("interval_effort", [ua, ub, hs], [eff]).map(N, "serial")
+    if shooting:
+        # stage values V = (X_1..X_d, Z_1..Z_d) (scaled) solved from the collocation
+        # equations of the interval, given x_k; guess: x_k held, z at its guess
+        V = ca.SX.sym("V", nx * d + nz * d)
+        xk_s = ca.SX.sym("xk", nx)
+        XsV = ca.horzcat(xk_s, ca.reshape(V[: nx * d], nx, d))
+        ZsV = ca.reshape(V[nx * d:], nz, d) if nz else ca.SX(0, d)
+        rV, xeV, sV = F_int(XsV, ZsV, ua, ub, Es, tc, hs, Ps)
+        G = ca.Function("step_eq", [V, xk_s, ua, ub, Es, tc, hs, Ps], [rV, xeV, sV])
+        step = ca.rootfinder("radau_step", "newton", G, {"abstol": 1e-12, "max_iter": 30,
+                                                         "linear_solver": "csparse", "error_on_fail": False})
+        z_guess = np.zeros(0) if not nz else (np.ones(nz) if stage.z_guess is None
+                                                else np.asarray(stage.z_guess, dtype=float) / z_scale)
+        XN = ca.horzcat(*[W(ix_x[k, 0]) for k in range(N)])
+        V0 = ca.vertcat(ca.repmat(XN, d, 1), ca.repmat(ca.DM(z_guess), d, N))
+        step_map = step.map(N, "serial")
+    else:
+        F_map = F_int.map(N, "serial")
+        Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
+        Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
     UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
     UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
     if e_as_decision:
@@ -472,9 +508,14 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         E = ca.reshape(P_sym[[int(i) for i in ix_p_e.T.ravel()]], ne, N * d)
     TC = ca.DM(t_col.reshape(N, d).T)
     Pm = P_sym[[int(i) for i in ix_p_model]] if npar else ca.MX(0, 1)
-    R, XE, SIG = F_map(Xall, Zall, UA, UB, E, TC, ca.repmat(Pm, 1, N))
+    HK = ca.DM(hk).T
+    if shooting:
+        _, XE, SIG = step_map(V0, XN, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
+        R = ca.MX(0, 1)
+    else:
+        R, XE, SIG = F_map(Xall, Zall, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
     sig_all = ca.vec(SIG)  # collocation order
-    effort = ca.sum2(F_eff(UA, UB))
+    effort = ca.sum2(F_eff(UA, UB, HK))
 
     g, lbg, ubg, ig = [], [], [], {}
     ng_now = 0
@@ -499,16 +540,18 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     if elastic:
         sig_g = sig_g + W(ix_s)
     add(sig_g, np.where(active, threshold / CONSTRAINT_SCALE_MMHG, -np.inf), np.inf, "sig")
-    # rate limit on the control, linear, scaled by the build-time rate * h
+    # rate limit on the control, linear: du_k / (r_ref h_k) within +-rate / r_ref (r_ref the
+    # build-time rate, so the rows are O(1) and a new rate is a change of bounds)
     du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(nc) for k in range(N)]) * U_SCALE_KPA
-    rmax = rate_max_per_s * h if rate_max_per_s > 0 else 1.0
-    add(du / rmax, -rate_max_per_s * h / rmax, rate_max_per_s * h / rmax, "rate")
-    smooth = smoothness * ca.sumsqr(du) / h / nc
+    h_rows = np.tile(hk, nc)
+    r_ref = rate_max_per_s if rate_max_per_s > 0 else 1.0
+    add(du / ca.DM(r_ref * h_rows), -rate_max_per_s / r_ref, rate_max_per_s / r_ref, "rate")
+    smooth = smoothness * ca.sumsqr(du / ca.DM(np.sqrt(h_rows))) / nc
     J_ref = (c_max if objective == "effort-l1" else c_max**2) * (t_end - t0)
     ig["elastic"] = ig["peak"] = None
     if elastic:
         s = W(ix_s) * CONSTRAINT_SCALE_MMHG
-        qw = np.tile(h * B[1:], N)
+        qw = np.concatenate([hk[k] * B[1:] for k in range(N)])
         s_int = ca.dot(ca.DM(qw), s)
         add(w_sym[ix_S] - W(ix_s), 0.0, np.inf, "elastic")
         ubx[ix_s[~active]] = 0.0
@@ -534,6 +577,38 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
     tr.build_s = time.perf_counter() - started
     return tr
+
+
+def mesh(t0: float, t_end: float, N: int, breakpoints=()) -> np.ndarray:
+    """N + 1 interval boundaries on [t0, t_end] that include the ``breakpoints`` inside it.
+
+    The segments between breakpoints get intervals in proportion to their length (at least
+    one each; largest remainders), uniform within a segment. Breakpoints closer than a
+    tenth of the uniform step to another are merged; when there are more segments than
+    N / 2, only the first breakpoints (in the given order) are kept.
+    """
+    h = (t_end - t0) / N
+    pts = [t0, t_end]
+    for b in breakpoints:
+        if len(pts) - 1 >= N // 2:
+            break
+        if t0 < b < t_end and min(abs(b - q) for q in pts) > 0.1 * h:
+            pts.append(float(b))
+    pts = np.array(sorted(pts))
+    lens = np.diff(pts)
+    share = N * lens / (t_end - t0)
+    n = np.maximum(1, np.floor(share).astype(int))
+    while n.sum() < N:
+        n[int(np.argmax(share - n))] += 1
+    while n.sum() > N:
+        i = int(np.argmax(np.where(n > 1, n - share, -np.inf)))
+        n[i] -= 1
+    grid = [t0]
+    for a, b, m in zip(pts[:-1], pts[1:], n):
+        grid += list(a + (b - a) * np.arange(1, m + 1) / m)
+    out = np.array(grid)
+    out[-1] = t_end
+    return out
 
 
 def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[list[str]],
@@ -575,7 +650,8 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
         f=f, x_scale=np.asarray(dae.x_nominal, dtype=float),
         z_scale=np.asarray(dae.z_nominal, dtype=float) if dae.z.numel() else np.zeros(0),
         x_lb=x_lb,
-        alg_scale=10.0, c_weights=np.array([len(g) / n_bl for g in groups]),
+        alg_scale=10.0, z_guess=None if dae.z_rest is None else np.asarray(dae.z_rest, dtype=float),
+        c_weights=np.array([len(g) / n_bl for g in groups]),
         x_names=list(dae.x_names), e_names=["gz"] if g_as_decision else ["gz", "pbg"],
         p_names=list(dae.p_names),
     )
@@ -615,10 +691,15 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     groups = [bladders] if settings.bladders == "shared" else [[b] for b in bladders]
     stage = circulation_stage(dae, settings, groups, g_as_decision)
     N = int(settings.intervals)
-    # exogenous samples of the profile at the collocation times (as in Transcription.exogenous)
-    h = (t_end - t0) / N
+    # interval boundaries on the profile's knots (G corners: G is smooth inside every
+    # interval) and on the start of the path constraint (it then holds from from_s exactly)
+    brk = [float(t) for t in np.asarray(profile.knots[0], dtype=float)]
+    if settings.from_s is not None:
+        brk.append(float(settings.from_s))
+    t_grid = mesh(t0, t_end, N, brk)
     tau = radau_matrices()[0]
-    t_col = np.array([t0 + h * k + tau[j] * h for k in range(N) for j in range(1, DEGREE + 1)])
+    hk = np.diff(t_grid)
+    t_col = np.array([t_grid[k] + tau[j] * hk[k] for k in range(N) for j in range(1, DEGREE + 1)])
     fu = ca.Function("u_fixed", [dae.t], [input_expressions(dae, profile, "none", settings.pressure_breathing)])
     U = np.array(fu.map(t_col.size)(t_col))
     E0 = U[[dae.index("u", "gz"), dae.index("u", "pbg")], :]
@@ -632,7 +713,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
                    rate_max_per_s=settings.rate_limit_kPa_per_s, objective=settings.objective,
                    smoothness=settings.smoothness, elastic=elastic, e_as_decision=g_as_decision,
                    e_bounds=g_bounds, threshold=settings.min_mmHg, active=active,
-                   elastic_effort_weight=elastic_effort_weight)
+                   elastic_effort_weight=elastic_effort_weight, t_grid=t_grid,
+                   shooting=settings.transcription == "multiple-shooting")
     tr.dae, tr.profile, tr.settings, tr.groups = dae, profile, settings, groups
     tr.info["J_ref"] = tr.J_ref
     return tr
