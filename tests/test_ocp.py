@@ -14,7 +14,7 @@ from antig.problem import ProblemFileError
 from antig.simulate import read_suit_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-ROR = ROOT / "problems" / "ror-7g-optimize.toml"
+ROR = ROOT / "problems" / "ror-7g.toml"
 N_COARSE = 40
 
 
@@ -33,20 +33,6 @@ def test_ror_optimal_and_margin(ror):
     # no suit violates the constraint, so the optimum must inflate
     assert res.baselines["none"]["min_margin_mmHg"] < -0.5
     assert res.effort_kPa2_s > 0
-
-
-def test_effort_below_standard_where_standard_keeps_margin(tmp_path):
-    # a constraint the standard valve also meets: heart-level (arch) pressure >= 40 mmHg
-    # throughout (its minimum is ~43 mmHg)
-    text = (ROR.read_text().replace('signal = "p_eye"', 'signal = "p_arch"')
-            .replace("min_mmHg = 21.0", "min_mmHg = 40.0").replace("from_s = 8.0", "from_s = 0.0"))
-    p = tmp_path / "p.toml"
-    p.write_text(text)
-    res = solve_problem(p, intervals=N_COARSE)
-    assert res.status == "optimal"
-    assert res.baselines["standard"]["min_margin_mmHg"] >= 0
-    assert res.min_margin_mmHg >= -0.5
-    assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
 
 
 def test_schedule_round_trip(ror, tmp_path):
@@ -74,14 +60,13 @@ def test_schedule_round_trip(ror, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="acceptance gap (issue 4): the effort is still grid-sensitive (5.6 % between "
-                   "80 and 160 intervals on the first formulation); needs refinement where the constraint is active")
 def test_objective_converges_with_intervals():
+    """Doubling the intervals changes the optimal effort by < 1 % (both re-simulated)."""
     res = solve_problem(ROR, intervals=80)
     fine = solve_problem(ROR, intervals=160)
     assert res.status == "optimal"
     assert fine.status == "optimal"
-    assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / res.effort_kPa2_s < 0.01
+    assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / fine.effort_kPa2_s < 0.01
 
 
 INFEASIBLE = """
@@ -227,3 +212,110 @@ def test_resolve_without_rebuild_matches_fresh_build():
     # agree to ~1e-6 relative; the parameter moved the objective by much more
     assert abs(r1.objective - r2.objective) < 1e-4 * r2.objective
     assert abs(r1.objective - r0.objective) > 1e-3 * r0.objective
+
+
+# --- problem files ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("old,new,key", [
+    ("max_kPa = 69.0", "max_kPa = -5.0", "max_kPa"),                      # negative bound
+    ("min_mmHg = 21.0", 'min_mmHg = "21"', "min_mmHg"),                   # a string
+    ("[suit]\n", "[suit]\nbogus_psi = 1\n", "bogus_psi"),                 # unknown key
+    ('kind = "effort"', 'kind = "energy"', "kind"),                       # unknown objective
+    ('transcription = "collocation"', 'transcription = "pseudo"', "transcription"),
+    ("[suit]\n", "[suit]\ndelay_s = -0.1\n", "delay_s"),                  # negative delay
+])
+def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key):
+    text = ROR.read_text()
+    assert old in text
+    p = tmp_path / "bad.toml"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(ProblemFileError, match=key):
+        load_optimization_problem(p)
+    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and key in err and str(p) in err
+    assert len(err.splitlines()) == 1
+
+
+def test_csv_profile_with_non_monotone_time_exit_2(tmp_path, capsys):
+    csv = tmp_path / "g.csv"
+    csv.write_text("t_s,gz\n0,1\n2,3\n1.5,4\n5,1\n")
+    text = ROR.read_text()
+    start, end = text.index("[profile]"), text.index("[suit]")
+    p = tmp_path / "csv.toml"
+    p.write_text(text[:start] + '[profile]\nkind = "csv"\nfile = "g.csv"\n\n' + text[end:])
+    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "1.5" in err and len(err.splitlines()) == 1
+
+
+def test_kpa_and_psi_keys_agree(tmp_path):
+    text = ROR.read_text().replace("max_kPa = 69.0", "max_psi = 10.0").replace(
+        "rate_limit_kPa_per_s = 50.0", "rate_limit_psi_per_s = 5.0")
+    p = tmp_path / "psi.toml"
+    p.write_text(text)
+    st = load_optimization_problem(p).settings
+    # 1 psi = 6.894757 kPa (units.py); independent constant here
+    assert st.max_kPa == pytest.approx(68.94757, rel=1e-6)
+    assert st.rate_limit_kPa_per_s == pytest.approx(34.473785, rel=1e-6)
+
+
+def test_overrides():
+    op = load_optimization_problem(ROR, overrides={"constraint.min_mmHg": 25.0, "suit": {"max_psi": 4.0},
+                                                   "solver.intervals": 30})
+    assert op.settings.min_mmHg == 25.0 and op.settings.intervals == 30
+    assert op.settings.max_kPa == pytest.approx(4 * 6.894757, rel=1e-6)
+    with pytest.raises(ProblemFileError, match="min_mmHg"):
+        load_optimization_problem(ROR, overrides={"constraint.min_mmHg": "high"})
+
+
+def test_delay_s_reaches_the_model(tmp_path):
+    p = tmp_path / "d.toml"
+    p.write_text(ROR.read_text().replace("[suit]\n", "[suit]\ndelay_s = 0.4\n"))
+    assert load_optimization_problem(p).problem.model.suit.delay == 0.4
+
+
+# --- shipped problems (slow: each is a full solve) --------------------------------------
+
+SHIPPED = ["ror-7g", "sacm", "air-combat-50s", "gor-9g-bladders"]
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return {}
+
+
+def _solve_shipped(shipped, name):
+    if name not in shipped:
+        shipped[name] = solve_problem(ROOT / "problems" / f"{name}.toml")
+    return shipped[name]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
+    res = _solve_shipped(shipped, name)
+    assert res.status == "optimal", res.solver
+    # the margin comes from the 0.01-s re-simulation, not from the NLP
+    assert res.min_margin_mmHg >= -0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ror-7g", "sacm"])
+def test_optimum_keeps_the_margin_where_the_standard_valve_fails(shipped, name):
+    res = _solve_shipped(shipped, name)
+    assert res.baselines["standard"]["min_margin_mmHg"] < -0.5  # the valve fails (shipped so)
+    assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,signal,threshold", [("ror-7g", "p_arch", 40.0), ("sacm", "p_arch", 55.0)])
+def test_optimum_uses_less_effort_where_the_standard_valve_keeps_the_margin(tmp_path, name, signal, threshold):
+    # thresholds the standard valve meets throughout (its minimum heart-level pressure is
+    # ~43 mmHg on ror-7g and ~62 mmHg on sacm with the reference model)
+    op = load_optimization_problem(ROOT / "problems" / f"{name}.toml", overrides={
+        "constraint": {"signal": signal, "min_mmHg": threshold, "from_s": 0.0}, "solver.intervals": 60})
+    res = solve_problem(op)
+    assert res.baselines["standard"]["min_margin_mmHg"] >= 0
+    assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
+    assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]

@@ -226,10 +226,13 @@ def cli_ror(tmp_path_factory):
     return res, out
 
 
-def test_cli_simulate_refuses_an_unsolved_optimisation_problem(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "antig", "simulate", str(ROOT / "problems" / "ror-7g-optimize.toml"),
-                          "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 2 and "antig solve" in out.stderr and "Traceback" not in out.stderr
+def test_cli_simulate_of_an_optimisation_problem_runs_the_standard_valve(cli_ror):
+    # problems/ror-7g.toml has [suit] schedule = "optimize": antig simulate says so in one
+    # line and simulates the standard G-valve baseline
+    res, out = cli_ror
+    assert res.returncode == 0 and "Traceback" not in res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if "optimisation problem" in ln]
+    assert len(lines) == 1 and "standard G-valve" in lines[0]
 
 
 def test_cli_simulate_writes_documented_files(cli_ror):

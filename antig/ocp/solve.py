@@ -184,19 +184,28 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     """
     path = problem_path(path_or_name)
     raw = read_toml(path, ProblemFileError)
+    flat = {}
     for key, val in (overrides or {}).items():
         if isinstance(val, dict):
-            raw.setdefault(key, {})
-            if not isinstance(raw[key], dict):
-                _fail(path, f"override {key!r}", "not a section")
-            raw[key] = {**raw[key], **val}
-        elif "." in key:
-            sec, k = key.split(".", 1)
-            tab = dict(raw.get(sec, {}))
-            tab[k] = val
-            raw[sec] = tab
+            flat.update({f"{key}.{k}": v for k, v in val.items()})
         else:
+            flat[key] = val
+    # the same quantity in the other unit is replaced, not doubled
+    other = {"_kPa": "_psi", "_psi": "_kPa", "_kPa_per_s": "_psi_per_s", "_psi_per_s": "_kPa_per_s"}
+    for key, val in flat.items():
+        if "." not in key:
             raw[key] = val
+            continue
+        sec, k = key.split(".", 1)
+        if not isinstance(raw.get(sec, {}), dict):
+            _fail(path, f"override {key!r}", f"[{sec}] is not a section")
+        tab = dict(raw.get(sec, {}))
+        for a, b in sorted(other.items(), key=lambda ab: -len(ab[0])):
+            if k.endswith(a):
+                tab.pop(k[: -len(a)] + b, None)
+                break
+        tab[k] = val
+        raw[sec] = tab
     suit = raw.get("suit", {})
     _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing", "delay_s"})
     if suit.get("schedule") != "optimize":
