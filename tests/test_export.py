@@ -14,7 +14,7 @@ from antig.ocp.export import write_result
 from antig.ocp.solve import solve_problem
 
 ROOT = Path(__file__).resolve().parents[1]
-PROBLEM = ROOT / "problems" / "ror-7g-optimize.toml"
+PROBLEM = ROOT / "problems" / "ror-7g.toml"
 DOC = ROOT / "docs" / "outputs.md"
 #: 1 psi = 1 lbf/in^2 = 0.45359237 kg x 9.80665 m/s^2 / (0.0254 m)^2, in kPa: computed here
 #: from the definitions of the pound and the inch, independently of antig.units

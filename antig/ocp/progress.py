@@ -52,6 +52,13 @@ class IterationPrinter(ca.Callback):
         self.history: list[tuple[int, float, float]] = []
         self.construct("antig_iteration_printer", {})
 
+    def start(self, lbg, ubg) -> None:
+        """Reset the counter and set the bounds of the coming solve (they may change)."""
+        self.lbg, self.ubg = np.asarray(lbg, float).ravel(), np.asarray(ubg, float).ravel()
+        self.iteration = -1
+        self._last = -np.inf
+        self.history = []
+
     def get_n_in(self):
         return ca.nlpsol_n_out()
 

@@ -31,6 +31,7 @@ from ..model.dae import build_dae
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, simulate
+from .progress import IterationPrinter
 from .transcription import (OCPSettings, Transcription, build_transcription, effort_of, linear_solver,
                             make_solver, variant_dae)
 
@@ -39,6 +40,8 @@ __all__ = ["OptimizationProblem", "OptimizationResult", "ProtectionOCP", "load_o
 
 SIGNALS = ("p_eye", "p_eye_sys", "p_arch", "p_brain")
 OBJECTIVES = ("effort", "effort-l1", "peak")
+#: unit of each objective kind (for the progress line)
+OBJECTIVE_UNITS = {"effort": "kPa^2 s", "effort-l1": "kPa s", "peak": "kPa"}
 TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
@@ -377,10 +380,28 @@ class ProtectionOCP:
         key = (warm, self.linear_solver)
         if key not in self._solvers:
             self._solvers[key] = make_solver(self.transcription, self.verbose, warm_start=warm,
-                                             linear=self.linear_solver)
+                                             linear=self.linear_solver, progress=self._progress())
         return self._solvers[key]
 
+    def _progress(self):
+        """The per-iteration progress printer (one per ProtectionOCP), or None when quiet."""
+        if not self.verbose:
+            return None
+        if getattr(self, "_printer", None) is None:
+            tr = self.transcription
+            self._printer = IterationPrinter(tr.n_w, tr.n_g, int(tr.nlp["p"].numel()), np.zeros(tr.n_g),
+                                             np.zeros(tr.n_g),
+                                             # the NLP objective is scaled: effort by J_ref,
+                                             # the peak by the command scale
+                                             objective_scale=(U_SCALE_KPA if self.problem.settings.objective == "peak"
+                                                              else tr.J_ref),
+                                             unit=OBJECTIVE_UNITS.get(self.problem.settings.objective, ""),
+                                             every_s=0.5)
+        return self._printer
+
     def _call(self, S, tr, P, lbg, ubg, w0, lam_g=None, lam_x=None):
+        if getattr(self, "_printer", None) is not None and tr is self.transcription:
+            self._printer.start(lbg, ubg)
         args = dict(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
         if lam_g is not None:
             args.update(lam_g0=lam_g, lam_x0=lam_x)

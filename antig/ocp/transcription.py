@@ -734,7 +734,7 @@ def linear_solver() -> str:
 
 
 def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = False,
-                linear: str | None = None) -> ca.Function:
+                linear: str | None = None, progress=None) -> ca.Function:
     """IPOPT (exact Hessian; MUMPS unless HSL is installed) on the parametric NLP.
 
     With ``warm_start`` IPOPT starts from the given primal AND dual point
@@ -746,7 +746,8 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         "ipopt.hessian_approximation": "exact",
         "ipopt.tol": tr.settings.tol if tr.settings else 1e-8,
         "ipopt.max_iter": int(tr.settings.max_iter) if tr.settings else 1000,
-        "ipopt.print_level": 5 if verbose else 0,
+        # a progress callback replaces IPOPT's own (developer-oriented) log
+        "ipopt.print_level": 5 if verbose and progress is None else 0,
         "ipopt.sb": "yes",
         "ipopt.mu_strategy": "adaptive",
         # the collocation Jacobian is numerically rank-deficient at times (blood-volume
@@ -758,4 +759,6 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
     if warm_start:
         opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
+    if progress is not None:
+        opts["iteration_callback"] = progress
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)
