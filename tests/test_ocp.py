@@ -319,3 +319,21 @@ def test_optimum_uses_less_effort_where_the_standard_valve_keeps_the_margin(tmp_
     assert res.baselines["standard"]["min_margin_mmHg"] >= 0
     assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
     assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
+
+
+def test_local_backoff_only_where_the_resimulation_falls_short():
+    from types import SimpleNamespace
+
+    from antig.ocp.solve import local_backoff
+    from antig.ocp.transcription import OCPSettings
+
+    N, d = 10, 3
+    t_grid = np.linspace(0.0, 10.0, N + 1)
+    tr = SimpleNamespace(N=N, t_grid=t_grid, t_colloc=np.zeros(N * d))
+    t = np.linspace(0.0, 10.0, 1001)
+    sig = 21.0 + np.where((t > 5.2) & (t < 5.6), -2.0, 1.0)  # a 2-mmHg dip inside interval 5
+    resim = type("R", (), {"t": t, "__getitem__": lambda self, k: {"p_eye": sig, "gz": np.ones_like(t)}[k]})()
+    st = OCPSettings(signal="p_eye", min_mmHg=21.0)
+    inc = local_backoff(tr, resim, st, np.ones(N * d, dtype=bool)).reshape(N, d)
+    assert np.allclose(inc[4:7], 2.1)  # the interval and its neighbours: shortfall + 0.1
+    assert np.all(inc[:4] == 0) and np.all(inc[7:] == 0)

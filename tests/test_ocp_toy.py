@@ -90,3 +90,31 @@ def test_toy_multiple_shooting_matches_closed_form():
     w = np.array(sol["x"]).ravel()
     assert abs(float(tr.effort_fun(w)) - 3 / 7) < 1e-6 * 3 / 7  # tolerance as in the module notes
     assert np.abs(tr.commands_kPa(w)[0] - 3 * (2 - tr.t_grid) / 7).max() < 1e-4
+
+
+def test_missing_hsl_is_an_ipopt_status_not_an_exception(toy):
+    """IPOPT returns "Invalid_Option" (no exception) for an HSL solver it cannot load: the
+    status must be checked; antig picks MUMPS unless an HSL library loads."""
+    from antig.ocp.transcription import linear_solver
+
+    tr, _, active = toy
+    if linear_solver() != "mumps":
+        pytest.skip("an HSL library is installed here")
+    S = make_solver(tr, linear="ma27")
+    lbg, ubg = tr.signal_bounds(1.0, active)
+    S(x0=np.zeros(tr.n_w), p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+    assert S.stats()["return_status"] == "Invalid_Option" and not S.stats()["success"]
+
+
+@pytest.mark.slow
+def test_protection_ocp_falls_back_to_mumps(monkeypatch):
+    from pathlib import Path
+
+    import antig.ocp.solve as solve_mod
+
+    if solve_mod.linear_solver() != "mumps":
+        pytest.skip("an HSL library is installed here")
+    monkeypatch.setattr(solve_mod, "linear_solver", lambda: "ma27")
+    ocp = solve_mod.ProtectionOCP(Path(__file__).resolve().parents[1] / "problems" / "ror-7g.toml", intervals=10)
+    res = ocp.solve(backoff=False)
+    assert res.solver["linear_solver"] == "mumps" and res.solver["return_status"] == "Solve_Succeeded"

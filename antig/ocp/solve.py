@@ -35,7 +35,7 @@ from .transcription import (OCPSettings, Transcription, build_transcription, eff
                             make_solver, variant_dae)
 
 __all__ = ["OptimizationProblem", "OptimizationResult", "ProtectionOCP", "load_optimization_problem",
-           "solve_problem", "SIGNALS", "schedule_from_knots"]
+           "solve_problem", "SIGNALS", "schedule_from_knots", "local_backoff"]
 
 SIGNALS = ("p_eye", "p_eye_sys", "p_arch", "p_brain")
 OBJECTIVES = ("effort", "effort-l1", "peak")
@@ -384,9 +384,10 @@ class ProtectionOCP:
         args = dict(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
         if lam_g is not None:
             args.update(lam_g0=lam_g, lam_x0=lam_x)
-        ts = time.perf_counter()
+        ts, cs = time.perf_counter(), time.process_time()
         sol = S(**args)
-        st = S.stats()
+        st = dict(S.stats())
+        st["cpu_s"] = time.process_time() - cs
         return {"w": np.array(sol["x"]).ravel(), "lam_g": np.array(sol["lam_g"]).ravel(),
                 "lam_x": np.array(sol["lam_x"]).ravel(), "p": np.asarray(P, dtype=float).copy(),
                 "f": float(sol["f"])}, st, time.perf_counter() - ts
@@ -473,7 +474,7 @@ class ProtectionOCP:
         rstat = stats.get("return_status", "?")
         solver = {"name": "ipopt", "linear_solver": self.linear_solver, "return_status": rstat,
                   "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
-                  "build_time_s": self.build_s, "solve_time_s": solve_s, "first_solve_time_s": solve_s,
+                  "build_time_s": self.build_s, "solve_time_s": solve_s, "solve_cpu_s": stats["cpu_s"],
                   "warm_start": warm_start is not None, "intervals": st.intervals,
                   "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g}
         self._say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {solve_s:.2f} s")
@@ -491,25 +492,30 @@ class ProtectionOCP:
         cmds, sched, resim = realise(nlp_sol["w"], tr)
         m, tm = margin(resim, st)
         self._say(f"  re-simulated: min margin {m:.2f} mmHg at {tm:.2f} s")
-        # discretisation error between the collocation grid and the re-simulation: back the
-        # threshold off by the measured shortfall and re-solve (warm), at most 3 times
-        back = 0.0
+        # discretisation error between the collocation grid and the re-simulation: raise the
+        # threshold LOCALLY, at the collocation points of the intervals where the
+        # re-simulation falls short (and their neighbours), by the shortfall + 0.1 mmHg, and
+        # re-solve (warm), at most 3 times. (A uniform back-off would tax the whole horizon
+        # for one local dip and make the optimum depend on how the grid falls.)
+        back = np.zeros(tr.t_colloc.size)
         for _ in range(3 if backoff else 0):
             if status != "optimal" or m >= -MARGIN_TOL_MMHG:
                 break
-            back += -m + 0.1
+            back += local_backoff(tr, resim, st, active)
             lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + back, active)
             Sw = self.solver_function(warm=True)
             sol_b, stb, dt_b = self._call(Sw, tr, P, lbg_b, ubg_b, nlp_sol["w"], nlp_sol["lam_g"], nlp_sol["lam_x"])
             solver["iterations"] += int(stb.get("iter_count", 0))
             solver["return_status"] = stb.get("return_status", "?")
             solver["solve_time_s"] += dt_b
+            solver["solve_cpu_s"] += stb["cpu_s"]
             if stb.get("return_status") not in _OK:
                 break
             nlp_sol, final_S = sol_b, Sw
             cmds, sched, resim = realise(nlp_sol["w"], tr)
             m, tm = margin(resim, st)
-            self._say(f"  back-off {back:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
+            self._say(f"  local back-off up to {back.max():.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
+        back = float(back.max())
         solver["backoff_mmHg"] = back
         objective = nlp_sol["f"] * tr.J_ref
         violation = None
@@ -553,6 +559,29 @@ class ProtectionOCP:
             nlp_solution=nlp_sol, transcription=final_tr, nlp_solver=final_S,
             params={n: float(v) for n, v in zip(dae.p_names, dae.p_values)},
         )
+
+
+def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, active: np.ndarray) -> np.ndarray:
+    """Threshold increments (mmHg) per collocation point from a re-simulation's shortfall.
+
+    For every interval whose re-simulated signal falls below the threshold (at active
+    times), its collocation points and those of its two neighbours get the interval's
+    largest shortfall plus 0.1 mmHg; elsewhere 0.
+    """
+    d = tr.t_colloc.size // tr.N
+    act_t = np.ones(resim.t.size, dtype=bool)
+    if st.from_s is not None:
+        act_t &= resim.t >= st.from_s - 1e-12
+    if st.above_g is not None:
+        act_t &= resim["gz"] > st.above_g
+    short = np.zeros(tr.N)
+    m = resim[st.signal] - st.min_mmHg
+    k_of_t = np.clip(np.searchsorted(tr.t_grid, resim.t, side="right") - 1, 0, tr.N - 1)
+    bad = act_t & (m < 0)
+    np.maximum.at(short, k_of_t[bad], -m[bad])
+    inc = np.where(short > 0, short + 0.1, 0.0)
+    inc = np.maximum(inc, np.maximum(np.r_[inc[1:], 0.0], np.r_[0.0, inc[:-1]]))
+    return np.repeat(inc, d) * active
 
 
 def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool = False) -> OptimizationResult:

@@ -227,8 +227,11 @@ class Transcription:
         return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
 
     # -- bounds that change without a rebuild --------------------------------------
-    def signal_bounds(self, threshold: float, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``."""
+    def signal_bounds(self, threshold, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``.
+
+        ``threshold`` is a number or one value per collocation point (a local back-off).
+        """
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         lbg[self.ig_sig] = np.where(active, threshold / self.sig_scale, -np.inf)
         return lbg, ubg
