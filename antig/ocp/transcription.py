@@ -493,7 +493,10 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         rV, xeV, sV = F_int(XsV, ZsV, ua, ub, Es, tc, hs, Ps)
         G = ca.Function("step_eq", [V, xk_s, ua, ub, Es, tc, hs, Ps], [rV, xeV, sV])
         step = ca.rootfinder("radau_step", "newton", G, {"abstol": 1e-12, "max_iter": 30,
-                                                         "linear_solver": "csparse", "error_on_fail": False})
+                                                         "linear_solver": "csparse", "error_on_fail": False,
+                                                         # IPOPT cuts a trial step whose Newton solve
+                                                         # fails (NaN): no input dumps on stderr
+                                                         "show_eval_warnings": False})
         z_guess = np.zeros(0) if not nz else (np.ones(nz) if stage.z_guess is None
                                                 else np.asarray(stage.z_guess, dtype=float) / z_scale)
         XN = ca.horzcat(*[W(ix_x[k, 0]) for k in range(N)])
