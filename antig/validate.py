@@ -234,7 +234,10 @@ def validation_table(dae: CirculationDAE) -> list[ValidationRow]:
         "design.md: 120-160 /min during sustained high G",
     ))
     co = r7.beat_average("co")
-    fall = 100 * (1 - co[-1] / co[0])
+    # at the end of the plateau (the last corner of the hold), not after the return to 1 G
+    t_hold_end = prof7.knots[0][3]
+    k_end = int(np.searchsorted(r7.t, t_hold_end, side="right")) - 1
+    fall = 100 * (1 - co[k_end] / co[0])
     rows.append(_row(
         "cardiac output fall at the end of a 15-s 7 G plateau (suit + pressure breathing)", fall, 35, 30, 40, "%",
         "design.md: cardiac output falls 30-40 %",

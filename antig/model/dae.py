@@ -266,6 +266,11 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
     for e in EFFECTORS:
         chain[e] = [state(f"baro_{e}_{k + 1}", "mmHg", 90.0) for k in range(n_baro)]
         eff[e] = state(e, "1/min" if e == "hr" else "1", spec.reflex.effectors[e].rest)
+    hr_eff = spec.reflex.effectors["hr"]
+    if hr_eff.vagal_fraction > 0:
+        # fast vagal heart-rate path: its own short delay chain and a deviation from rest
+        chain["hr_vagal"] = [state(f"baro_hr_vagal_{k + 1}", "mmHg", 90.0) for k in range(n_baro)]
+        hr_vagal = state("hr_vagal", "1/min", 10.0)
     bladder = {}
     suit_chain = {}
     for b in spec.suit.bladders:
@@ -278,7 +283,8 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
         V_lv = state("V_lv", "mL", 100.0)
         phase = state("phase", "beat", 10.0)
 
-    hr = eff["hr"]
+    # heart rate: the slow (sympathetic) path state plus the fast vagal deviation
+    hr = eff["hr"] + hr_vagal if hr_eff.vagal_fraction > 0 else eff["hr"]
     contractility = eff["contractility"]
     f_res = eff["resistance"]
     tone = eff["venous_tone"]
@@ -287,6 +293,11 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
     p_ith = P.get("thorax.intrathoracic_pressure", spec.intrathoracic_pressure) + P.get(
         "suit.pressure_breathing.transmission", spec.suit.pbg_transmission
     ) * u_syms["pbg"]
+    if "abdomen" in bladder and spec.suit.bladders["abdomen"].thoracic_transmission > 0:
+        # the abdominal bladder pushes the viscera and the diaphragm up
+        p_ith = p_ith + P.get(
+            "suit.bladders.abdomen.thoracic_transmission", spec.suit.bladders["abdomen"].thoracic_transmission
+        ) * bladder["abdomen"]
     wallA = {g: P.get(f"walls.{g}.A", w.A, always=True) for g, w in spec.walls.items()}
     wallB = {g: P.get(f"walls.{g}.B", w.B, always=True) for g, w in spec.walls.items()}
     p_ext, p_tm, p = {}, {}, {}
@@ -294,12 +305,20 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
         if c.region == "thorax":
             ext = p_ith
         elif c.region == "lungs":
-            ext = u_syms["pbg"]  # alveolar pressure: the mask pressure, 0 at rest
+            # alveolar vessels see the alveolar (mask) pressure, 0 at rest; the others
+            # (extra-alveolar vessels, pulmonary veins, left atrium) follow pleural
+            # pressure, referred to rest (the resting pulmonary volume is calibrated)
+            w_alv = P.get("thorax.pulmonary_alveolar_fraction", spec.pulmonary_alveolar_fraction)
+            ext = w_alv * u_syms["pbg"] + (1 - w_alv) * (p_ith - spec.intrathoracic_pressure)
         elif c.region == "none":
             ext = 0.0
         else:
             tissue = P.get(f"tissue_pressure_per_g.{c.region}", spec.tissue_pressure_per_g[c.region])
             ext = tissue * (gz - 1)
+            if c.region == "abdomen" and spec.abdominal_transmission > 0:
+                # the diaphragm passes a rise of pleural pressure on to the abdomen
+                ext = ext + P.get("thorax.abdominal_transmission", spec.abdominal_transmission) * (
+                    p_ith - spec.intrathoracic_pressure)
             if c.region in bladder:
                 cov = P.get(f"suit.bladders.{c.region}.coverage", spec.suit.bladders[c.region].coverage)
                 tr = P.get(f"compartments.{name}.suit_transmission", c.suit_transmission)
@@ -430,15 +449,29 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
     w = P.get("reflex.carotid_weight", spec.reflex.carotid_weight)
     p_baro = w * p_carotid + (1 - w) * (p_arch - p_ext[spec.arch_compartment])
     p_set = P.get("reflex.p_set", 90.0, always=True)
-    for e in EFFECTORS:
-        es = spec.reflex.effectors[e]
-        D = P.get(f"reflex.effectors.{e}.delay", es.delay)
+    def delayed(name, D):
+        """p_baro through the delay chain ``name`` of total delay D (s)."""
         tau_stage = ca.fmax(D / n_baro, 1e-3)
         prev = p_baro
-        for k, y in enumerate(chain[e]):
-            rhs[f"baro_{e}_{k + 1}"] = (prev - y) / tau_stage
+        for k, y in enumerate(chain[name]):
+            rhs[f"baro_{name}_{k + 1}"] = (prev - y) / tau_stage
             prev = y
-        target = reflex.static_curve(es, prev, p_set)
+        return prev
+
+    for e in EFFECTORS:
+        es = spec.reflex.effectors[e]
+        sensed = delayed(e, P.get(f"reflex.effectors.{e}.delay", es.delay))
+        target = reflex.static_curve(es, sensed, p_set)
+        if e == "hr" and es.vagal_fraction > 0:
+            # the static response is shared: a fraction f by the fast vagal path, the rest
+            # by the slow sympathetic path (the state ``hr``)
+            f_v = P.get("reflex.effectors.hr.vagal_fraction", es.vagal_fraction)
+            sensed_v = delayed("hr_vagal", P.get("reflex.effectors.hr.vagal_delay", es.vagal_delay))
+            target_v = f_v * (reflex.static_curve(es, sensed_v, p_set) - es.rest)
+            rhs["hr_vagal"] = (target_v - hr_vagal) / P.get(
+                "reflex.effectors.hr.vagal_time_constant", es.vagal_time_constant
+            )
+            target = es.rest + (1 - f_v) * (target - es.rest)
         rhs[e] = (target - eff[e]) / P.get(f"reflex.effectors.{e}.time_constant", es.time_constant)
 
     # --- suit -------------------------------------------------------------------------

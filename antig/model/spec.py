@@ -387,6 +387,11 @@ class Effector:
     width: float  # mmHg
     delay: float  # s
     time_constant: float  # s
+    #: heart rate only: share of the static response carried by the fast vagal path
+    #: (0: one path), its delay and time constant (s)
+    vagal_fraction: float = 0.0
+    vagal_delay: float = 0.0
+    vagal_time_constant: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -400,10 +405,16 @@ class Reflex:
 
 @dataclass(frozen=True)
 class Bladder:
-    """One suit bladder: the fraction of its region it covers."""
+    """One suit bladder: the fraction of its region it covers.
+
+    ``thoracic_transmission`` (abdominal bladder only) is the fraction of the bladder
+    pressure that reaches the pleural space: the bladder pushes the abdominal contents
+    and the diaphragm up and raises intrathoracic pressure.
+    """
 
     name: str
     coverage: float
+    thoracic_transmission: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -448,6 +459,13 @@ class ModelSpec:
     left_heart: LeftHeart
     reflex: Reflex
     suit: Suit
+    #: share of the pulmonary blood volume in alveolar vessels, which see the alveolar
+    #: (mask) pressure; the rest (extra-alveolar vessels, pulmonary veins, left atrium)
+    #: follows the change of pleural pressure from rest
+    pulmonary_alveolar_fraction: float = 1.0
+    #: fraction of a rise of pleural pressure above rest that the diaphragm passes on to
+    #: the abdominal compartments
+    abdominal_transmission: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def compartment_names(self, kind: str | None = None) -> list[str]:
@@ -533,6 +551,8 @@ def load_model(name_or_path: str | Path = "reference-adult") -> ModelSpec:
 
     thorax = top.sub("thorax")
     p_ith = thorax.quantity("intrathoracic_pressure", "pressure", lo=-20.0, hi=20.0)
+    alveolar_fraction = thorax.quantity("pulmonary_alveolar_fraction", "dimensionless", lo=0.0, hi=1.0, default=1.0)
+    abdominal_transmission = thorax.quantity("abdominal_transmission", "dimensionless", lo=0.0, hi=1.0, default=0.0)
     thorax.finish()
 
     tissue = top.sub("tissue_pressure_per_g", required=False)
@@ -620,6 +640,7 @@ def load_model(name_or_path: str | Path = "reference-adult") -> ModelSpec:
             width=e.quantity("width", "pressure", lo=0.0, lo_open=True),
             delay=e.quantity("delay", "time", lo=0.0, hi=30.0),
             time_constant=e.quantity("time_constant", "time", lo=0.0, hi=120.0, lo_open=True),
+            **(_vagal_path(e) if ename == "hr" else {}),
         )
         if not eff.minimum < eff.rest < eff.maximum:
             e.fail("rest", f"needs min < rest < max, got {eff.minimum}, {eff.rest}, {eff.maximum}")
@@ -648,6 +669,8 @@ def load_model(name_or_path: str | Path = "reference-adult") -> ModelSpec:
         arch_compartment=arch_compartment,
         head_compartment=head_compartment,
         intrathoracic_pressure=p_ith,
+        pulmonary_alveolar_fraction=alveolar_fraction,
+        abdominal_transmission=abdominal_transmission,
         tissue_pressure_per_g=tissue_per_g,
         walls=walls,
         compartments=compartments,
@@ -744,6 +767,21 @@ def _read_connection(sec: _Section, name: str, compartments: dict) -> Connection
     return conn
 
 
+def _vagal_path(e: _Section) -> dict[str, float]:
+    """The optional fast (vagal) heart-rate path of the ``hr`` effector."""
+    frac = e.quantity("vagal_fraction", "dimensionless", lo=0.0, hi=1.0, default=0.0)
+    if frac == 0.0:
+        for key in ("vagal_delay", "vagal_time_constant"):
+            if key in e.table:
+                e.fail(key, "needs vagal_fraction > 0")
+        return {}
+    return dict(
+        vagal_fraction=frac,
+        vagal_delay=e.quantity("vagal_delay", "time", lo=0.0, hi=10.0),
+        vagal_time_constant=e.quantity("vagal_time_constant", "time", lo=0.0, hi=30.0, lo_open=True),
+    )
+
+
 def _read_suit(sec: _Section) -> Suit:
     bl = sec.sub("bladders")
     bladders = {}
@@ -751,7 +789,10 @@ def _read_suit(sec: _Section) -> Suit:
         if bname not in BLADDERS:
             bl.fail(bname, f"unknown bladder; bladders are {', '.join(BLADDERS)}")
         b = bl.sub(bname)
-        bladders[bname] = Bladder(bname, b.quantity("coverage", "dimensionless", lo=0.0, hi=1.0))
+        thoracic = b.quantity("thoracic_transmission", "dimensionless", lo=0.0, hi=0.5, default=0.0)
+        if thoracic > 0 and bname != "abdomen":
+            b.fail("thoracic_transmission", "only the abdominal bladder pushes on the thorax")
+        bladders[bname] = Bladder(bname, b.quantity("coverage", "dimensionless", lo=0.0, hi=1.0), thoracic)
         b.finish()
     bl.finish()
     valve = sec.sub("valve")
