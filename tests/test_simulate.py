@@ -114,8 +114,12 @@ def test_baroreflex_onset_timing(dae, spec):
         change = final - rest
         # a sustained +Gz lowers the sensed pressure: heart rate and resistance rise
         assert change > 0.05 * rest, name
-        # delay: within 2 % of rest for the first 0.5 s after the onset
-        early = tt <= 0.5
+        # delay: within 2 % of rest for the first half of the shortest delay of the
+        # effector's paths (heart rate has a fast vagal path; an Erlang chain of mean D
+        # passes only a few per cent of a step by D/2, and the lag after it less)
+        eff_spec = spec.reflex.effectors[name]
+        shortest = min(eff_spec.delay, eff_spec.vagal_delay) if eff_spec.vagal_fraction > 0 else eff_spec.delay
+        early = tt <= 0.5 * shortest
         assert np.abs(v[early] - rest).max() <= 0.02 * rest, name
         # then moves by more than 20 % of its eventual change within 15 s
         k15 = np.searchsorted(tt, 15.0)

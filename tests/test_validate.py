@@ -9,6 +9,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from antig.model import load_model
@@ -48,7 +49,7 @@ def test_rows_present_and_consistent(rows):
         assert r.source
 
 
-@pytest.mark.parametrize("name", EXPECTED[:6] + [EXPECTED[7]] + EXPECTED[9:11])
+@pytest.mark.parametrize("name", EXPECTED[:8] + EXPECTED[9:])
 def test_rows_the_model_meets(rows, name):
     r = rows[name]
     assert r.passed, (r.quantity, r.model, r.low, r.high)
@@ -60,24 +61,47 @@ def test_suit_adds_at_least_two_g(rows):
     assert gain >= 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="calibration gap: 3.36 G, 0.04 G below Cochran's band (docs/calibration.md)")
-def test_relaxed_tolerance_in_cochran_band(rows):
-    assert rows["relaxed rapid-onset tolerance, no suit"].passed
+def test_pressure_breathing_adds_tolerance(rows):
+    # Eiken 2007: pressure breathing on top of the suit raises tolerance (6.5 -> 8.0 G);
+    # the bisection resolves 0.01 G, so a gain above 0.1 G is a real gain
+    gain = rows["tolerance with G-suit and pressure breathing"].model - rows["tolerance with the standard G-suit"].model
+    assert gain > 0.1
 
 
-@pytest.mark.xfail(strict=True, reason="model gap: pressure breathing lowers the suit tolerance (6.5 G vs 7.4 G) instead of raising it to ~8 G")
+@pytest.mark.xfail(strict=True, reason="model gap: pressure breathing adds 0.54 G (5.99 -> 6.53 G) where Eiken 2007 measured +1.5 G (6.5 -> 8.0 G) (docs/calibration.md)")
 def test_pressure_breathing_benefit(rows):
     assert rows["tolerance with G-suit and pressure breathing"].passed
 
 
-@pytest.mark.xfail(strict=True, reason="model gap: cardiac output rises 12 % instead of falling 30-40 % at 7 G with suit + pressure breathing")
-def test_cardiac_output_fall(rows):
-    assert rows["cardiac output fall at the end of a 15-s 7 G plateau"].passed
+def test_standard_suit_at_7g_has_no_bolus_overshoot():
+    """The suit must help without a hypertensive bolus or a reflex bradycardia.
 
+    The defect this guards against: the abdominal bladder pushed ~500 mL into the chest
+    within seconds, heart-level pressure overshot to ~250 mmHg and heart rate fell to
+    ~50 /min late in a 7-G plateau.
+    """
+    from antig.profiles import rapid_onset
+    from antig.simulate import simulate
 
-@pytest.mark.xfail(strict=True, reason="model gap: heart rate peaks at 118 /min at 7 G with suit + pressure breathing (120-160)")
-def test_sustained_heart_rate(rows):
-    assert rows["heart rate during sustained high G"].passed
+    dae = build_dae(load_model())
+    prof = rapid_onset(7.0, hold_s=15.0)
+    r = simulate(dae, prof, suit="standard", t_end=prof.duration, dt=0.1)
+    t_k = prof.knots[0]
+    plateau = (r.t >= t_k[2]) & (r.t <= t_k[3])
+    # heart-level mean pressure in centrifuge runs with a suit stays well below 200 mmHg
+    # (the suit raises it by tens of mmHg); 200 is far above the resting 97 mmHg
+    assert r["p_heart"][plateau].max() < 200.0
+    # heart rate rises with sustained +Gz (design.md: 120-160 /min); it must never fall
+    # below its resting 70 /min on the plateau
+    assert r["hr"][plateau].min() > 70.0
+    # a G-suit displaces 300-500 mL from legs and abdomen over tens of seconds: the
+    # splanchnic veins give up less than 500 mL, and less than half of it in the
+    # first 3 s of the plateau (not a bolus)
+    v = r["V_ven_splanchnic"]
+    expelled = v[0] - v[plateau].min()
+    k3 = int(np.searchsorted(r.t, t_k[2] + 3.0))
+    assert 0.0 < expelled < 500.0
+    assert v[0] - v[k3] < 0.5 * expelled
 
 
 def test_longest_violation():
