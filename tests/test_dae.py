@@ -333,3 +333,64 @@ def test_pulsatile_fidelity(pulsatile, dae, spec):
     assert np.all(np.isfinite(ode))
     # the phase advances at the heart rate (beats per second), exactly
     assert ode[d.index("x", "phase")] == pytest.approx(spec.reflex.effectors["hr"].rest / 60, rel=1e-12)
+
+
+# ------------------------------------------------------------------------ pleural coupling
+def test_pleural_pressure_couples_chest_lungs_and_abdomen(dae, spec, y):
+    """External pressures under pressure breathing and an inflated abdominal bladder.
+
+    Hand formulae from docs/model-file.md with the file's numbers, evaluated at a state
+    with the abdominal bladder at 200 mmHg and a 30-mmHg mask at 4 G: pleural pressure
+    p_ith = p_rest + t_pbg p_mask + t_th u_abd; pulmonary vessels w p_mask + (1 - w)
+    (p_ith - p_rest); abdominal veins k (G - 1) + tr cov u_abd + t_abd (p_ith - p_rest).
+    """
+    x = dae.x_rest.copy()
+    u_abd, mask, gz = 200.0, 30.0, 4.0
+    x[dae.index("x", "suit_abdomen")] = u_abd
+    out = y(x, dae.z_rest, _u(dae, gz=gz, pbg=mask))
+    rest = spec.intrathoracic_pressure
+    bl = spec.suit.bladders["abdomen"]
+    p_ith = rest + spec.suit.pbg_transmission * mask + bl.thoracic_transmission * u_abd
+    # 1e-9 mmHg: the same arithmetic in another order (rounding only)
+    assert out["p_ith"] == pytest.approx(p_ith, abs=1e-9)
+    assert bl.thoracic_transmission > 0 and spec.abdominal_transmission > 0
+    w = spec.pulmonary_alveolar_fraction
+    assert out["p_pulm"] - out["ptm_pulm"] == pytest.approx(w * mask + (1 - w) * (p_ith - rest), abs=1e-9)
+    c = spec.compartments["ven_splanchnic"]
+    ext = (spec.tissue_pressure_per_g["abdomen"] * (gz - 1) + c.suit_transmission * bl.coverage * u_abd
+           + spec.abdominal_transmission * (p_ith - rest))
+    assert out["p_ven_splanchnic"] - out["ptm_ven_splanchnic"] == pytest.approx(ext, abs=1e-9)
+    # the thorax compartments see the pleural pressure itself
+    assert out["p_ven_thorax"] - out["ptm_ven_thorax"] == pytest.approx(p_ith, abs=1e-9)
+
+
+# ------------------------------------------------------------------------ heart-rate paths
+def test_vagal_path_is_fast_and_shares_the_static_curve(spec):
+    """Two heart-rate paths answer sooner than the sympathetic one alone, to the same end.
+
+    The same model with the vagal share set to zero is the one-path reference: after a long
+    plateau both settle on the static curve x_hr(p_b) (the vagal share only splits it), so
+    their final heart rates agree; early on the two-path model is ahead.
+    """
+    from dataclasses import replace
+
+    from antig import profiles
+    from antig.simulate import simulate
+
+    eff = spec.reflex.effectors["hr"]
+    assert eff.vagal_fraction > 0
+    one = replace(spec, reflex=replace(spec.reflex, effectors={
+        **spec.reflex.effectors, "hr": replace(eff, vagal_fraction=0.0)}))
+    prof = profiles.rapid_onset(2.5, hold_s=90.0)
+    t_on = prof.knots[0][1]
+    runs = [simulate(build_dae(s), prof, t_end=float(prof.knots[0][3]), dt=0.1) for s in (spec, one)]
+    hr2, hr1 = (r["hr"] for r in runs)
+    # after 90 s on the plateau both paths have settled (time constants <= 20 s): the two
+    # models sit on the same static curve; 1 /min allows for the slow venous tone still
+    # moving the sensed pressure slightly differently in the two runs
+    assert hr2[-1] == pytest.approx(hr1[-1], abs=1.0)
+    assert hr2[-1] - eff.rest > 5.0  # a real response, not a flat line
+    # 2 s after the onset the vagal path (0.5-s delay, 1-s lag) has answered; the
+    # sympathetic path alone (2-s delay) has barely started
+    k2 = int(np.searchsorted(runs[0].t, t_on + 2.0))
+    assert hr2[k2] - eff.rest > 2.0 * (hr1[k2] - eff.rest)

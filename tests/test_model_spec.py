@@ -65,6 +65,23 @@ def test_every_quantity_has_a_source():
          r"key 'to'.*unknown compartment 'art_nowhere'"),
         ('wall = "arteries"', 'wall = "bones"', r"unknown wall group 'bones'"),
         ('schema = "antig-model/1"', 'schema = "antig-model/9"', r"unsupported schema"),
+        # the physics of the high-G calibration (docs/model-file.md)
+        ('pulmonary_alveolar_fraction = { value = 0.4,', 'pulmonary_alveolar_fraction = { value = 1.4,',
+         r"\[thorax\] key 'pulmonary_alveolar_fraction'.*unphysical"),
+        ('abdominal_transmission = { value = 1.0,', 'abdominal_transmission = { value = -0.1,',
+         r"\[thorax\] key 'abdominal_transmission'.*unphysical"),
+        ('vagal_fraction = { value = 0.6,', 'vagal_fraction = { value = 1.5,',
+         r"\[reflex\.effectors\.hr\] key 'vagal_fraction'.*unphysical"),
+        ('vagal_delay = { value = 0.5, unit = "s"', 'vagal_delay = { value = 0.5, unit = "mmHg"',
+         r"key 'vagal_delay'.*pressure unit; expected a time unit"),
+        ('vagal_fraction = { value = 0.6,', 'vagal_share = { value = 0.6,',
+         r"\[reflex\.effectors\.hr\] key 'vagal_delay'.*needs vagal_fraction > 0"),
+        ('[reflex.effectors.contractility]\n', '[reflex.effectors.contractility]\nvagal_fraction = { value = 0.5, unit = "1", source = "" }\n',
+         r"\[reflex\.effectors\.contractility\].*unknown key.*'vagal_fraction'"),
+        ('thoracic_transmission = { value = 0.05,', 'thoracic_transmission = { value = 0.9,',
+         r"\[suit\.bladders\.abdomen\] key 'thoracic_transmission'.*unphysical"),
+        ('[suit.bladders.thigh]\n', '[suit.bladders.thigh]\nthoracic_transmission = { value = 0.05, unit = "1", source = "" }\n',
+         r"\[suit\.bladders\.thigh\] key 'thoracic_transmission'.*only the abdominal bladder"),
     ],
 )
 def test_bad_model_files_name_file_section_and_key(tmp_path, old, new, expect):
