@@ -6,7 +6,9 @@ The DAE is semi-explicit, dx/dt = f(t, x, z, u, p), 0 = g(t, x, z, u, p), in mod
 * differential states ``x``: compartment volumes ``V_<name>`` (mL), flows of inertial
   connections ``Q_<name>`` (mL/s), the left-ventricular volume ``V_lv`` and cardiac
   phase (pulsatile), the baroreflex delay chains ``baro_<effector>_<k>`` (mmHg) and
-  effectors ``<effector>``, the suit delay chains and bladder pressures ``suit_<bladder>``
+  effectors ``<effector>`` (with a fast vagal heart-rate path, ``hr`` is the slow
+  sympathetic path and ``hr_vagal``, fed by ``baro_hr_vagal_<k>``, the vagal deviation;
+  the output ``hr`` is their sum), the suit delay chains and bladder pressures ``suit_<bladder>``
   (mmHg);
 * algebraic variables ``z``: end-diastolic and end-systolic volumes ``V_ed``, ``V_es``
   (beat-averaged fidelity);
