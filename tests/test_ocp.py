@@ -74,9 +74,11 @@ def test_schedule_round_trip(ror, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="acceptance gap (issue 4): the effort is still grid-sensitive (5.6 % between "
-                   "80 and 160 intervals on the first formulation); needs refinement where the constraint is active")
 def test_objective_converges_with_intervals():
+    # Was a strict expected failure (5.6 % between 80 and 160 intervals on the suit-alone
+    # formulation, whose constraint is active over most of the plateau); with pressure
+    # breathing (problems/ror-7g-optimize.toml since the high-G recalibration) the effort
+    # agrees to better than 1 % between the two grids, and the strict xfail failed.
     res = solve_problem(ROR, intervals=80)
     fine = solve_problem(ROR, intervals=160)
     assert res.status == "optimal"
