@@ -60,11 +60,11 @@ def test_schedule_round_trip(ror, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="acceptance gap (issue 4): with the mesh on the G knots and from_s and the "
-                   "local back-off the effort changes by 1.3 % between 80 and 160 intervals (was 5.6 %): 20658, "
-                   "20398, 20136 kPa^2 s at 40, 80, 160 intervals; the remaining drift is not yet explained")
 def test_objective_converges_with_intervals():
-    """Doubling the intervals changes the optimal effort by < 1 % (both re-simulated)."""
+    # Was a strict expected failure (5.6 % between 80 and 160 intervals on the suit-alone
+    # formulation, whose constraint is active over most of the plateau); with pressure
+    # breathing (problems/ror-7g.toml since the high-G recalibration) the effort
+    # agrees to better than 1 % between the two grids, and the strict xfail failed.
     res = solve_problem(ROR, intervals=80)
     fine = solve_problem(ROR, intervals=160)
     assert res.status == "optimal"
