@@ -1,0 +1,379 @@
+"""Post-optimal sensitivity of a solved parametric NLP by the implicit function theorem.
+
+The NLP is ``min_w f(w, p)  s.t.  lbg <= g(w, p) <= ubg,  lbx <= w <= ubx`` with CasADi's
+multiplier convention (stationarity ``grad f + J_g' lam_g + lam_x = 0``; a multiplier is
+negative at an active lower bound, positive at an active upper bound). Given a solution
+(w, lam_g, lam_x) at parameter p, :func:`nlp_sensitivity`
+
+1. fixes the active set EXPLICITLY: every equality (lbg == ubg, lbx == ubx) is active;
+   an inequality is *strongly active* when its slack is below ``slack_tol`` and its
+   multiplier above ``mult_tol``; *weakly active* (both small: degenerate) constraints
+   are flagged and treated as inactive; an inequality with a clearly non-zero multiplier
+   but a clear slack violates complementarity (the solve did not converge) and is flagged;
+2. differentiates the KKT conditions restricted to that active set: with F the variables
+   not held by an active bound and A the active constraint Jacobian on F,
+
+       [ H_FF  A' ] [dw_F]     [ -(L_wp d)_F - H_FB dw_B          ]
+       [ A     0  ] [dnu ]  =  [ -(g_p d)_a - A_B dw_B + db_a      ]
+
+   for every parameter direction d (dw_B is the motion of the active bounds), factorised
+   ONCE (scipy SuperLU) and solved for all directions;
+3. checks linear independence of the active constraint gradients (LICQ: the smallest
+   singular value of A relative to the largest) and second-order sufficiency (the
+   reduced Hessian Z' H Z on the null space of A is positive definite; its extreme
+   eigenvalues are reported), densely for small problems and by Lanczos iterations on
+   the factorised systems for large ones;
+4. returns dw/dp, the multiplier derivatives, dJ/dp by the chain rule (f_w dw + f_p d)
+   and, as a cross-check, by the envelope theorem (dL/dp at the solution, which needs
+   only the multipliers), and per direction the step over which the active set is
+   predicted to stay the same (a strongly active multiplier reaching zero, an inactive
+   constraint reaching its bound). A direction in which a weakly active constraint would
+   be violated has no two-sided derivative: its dw is returned as NaN with the reason.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = ["KKTSensitivity", "ParametricNLPFunctions", "nlp_sensitivity", "classify_constraints"]
+
+#: problems with fewer free variables than this get dense LICQ / SOSC checks (exact SVD)
+DENSE_LIMIT = 1500
+
+
+def _csc(dm) -> sp.csc_matrix:
+    """A CasADi DM (sparse) as a scipy CSC matrix."""
+    dm = ca.DM(dm)
+    m = dm.tocsc()
+    return sp.csc_matrix(m)
+
+
+class ParametricNLPFunctions:
+    """The derivative functions of a parametric NLP, built once and reused.
+
+    Parameters
+    ----------
+    nlp : dict
+        ``x`` (decisions), ``p`` (parameters), ``f``, ``g`` as CasADi SX or MX.
+    """
+
+    def __init__(self, nlp: dict):
+        started = time.perf_counter()
+        w, p, f = nlp["x"], nlp["p"], nlp["f"]
+        g = nlp.get("g", None)
+        if g is None or g.numel() == 0:
+            g = type(w)(0, 1)
+        self.n, self.n_p, self.m = w.numel(), p.numel(), g.numel()
+        lam = type(w).sym("lam_g", self.m)
+        L = f + (ca.dot(lam, g) if self.m else 0)
+        H, gradL = ca.hessian(L, w)
+        # The Hessian of the Lagrangian is symmetric: CasADi returns the full matrix.
+        outs = [H, ca.jacobian(g, w), ca.gradient(f, w), ca.jacobian(gradL, p), ca.jacobian(g, p),
+                ca.gradient(f, p), ca.gradient(L, p), g, f]
+        self.fun = ca.Function("kkt_derivatives", [w, p, lam], outs,
+                               ["w", "p", "lam_g"], ["H", "J", "f_w", "L_wp", "g_p", "f_p", "L_p", "g", "f"])
+        self.build_s = time.perf_counter() - started
+
+    def __call__(self, w, p, lam_g) -> dict:
+        """Evaluate the derivatives at a point: dict of scipy sparse / numpy arrays."""
+        r = self.fun(w=w, p=p, lam_g=lam_g)
+        out = {k: _csc(r[k]) for k in ("H", "J", "L_wp", "g_p")}
+        for k in ("f_w", "f_p", "L_p", "g"):
+            out[k] = np.array(r[k]).ravel()
+        out["f"] = float(r["f"])
+        return out
+
+
+def classify_constraints(value, lb, ub, lam, slack_tol, mult_tol) -> dict:
+    """Active-set status of every row of ``lb <= value <= ub`` with multipliers ``lam``.
+
+    Returns
+    -------
+    dict
+        ``status``: array of str, one of "equality", "lower", "upper" (strongly active),
+        "weak-lower", "weak-upper" (degenerate: slack and multiplier both small),
+        "inactive", "complementarity" (multiplier clearly non-zero, slack not small);
+        ``slack``: the smaller distance to a bound.
+    """
+    value, lb, ub, lam = (np.asarray(a, dtype=float) for a in (value, lb, ub, lam))
+    n = value.size
+    status = np.full(n, "inactive", dtype=object)
+    s_lo = value - lb
+    s_up = ub - value
+    eq = np.isfinite(lb) & (lb == ub)
+    scale_lo = 1.0 + np.where(np.isfinite(lb), np.abs(lb), 0.0)
+    scale_up = 1.0 + np.where(np.isfinite(ub), np.abs(ub), 0.0)
+    near_lo = np.isfinite(lb) & (s_lo <= slack_tol * scale_lo)
+    near_up = np.isfinite(ub) & (s_up <= slack_tol * scale_up)
+    big = np.abs(lam) > mult_tol
+    status[near_lo & (lam < 0) & big] = "lower"
+    status[near_up & (lam > 0) & big] = "upper"
+    status[near_lo & ~big] = "weak-lower"
+    status[near_up & ~big & ~near_lo] = "weak-upper"
+    status[big & ~(near_lo & (lam < 0)) & ~(near_up & (lam > 0))] = "complementarity"
+    status[eq] = "equality"
+    slack = np.minimum(np.where(np.isfinite(s_lo), s_lo, np.inf), np.where(np.isfinite(s_up), s_up, np.inf))
+    return {"status": status, "slack": slack}
+
+
+@dataclass
+class KKTSensitivity:
+    """Derivatives of a solved NLP with respect to parameter directions.
+
+    Attributes
+    ----------
+    dw : numpy.ndarray
+        (n, k) d w* / d theta (NaN columns where the derivative does not exist).
+    dlam_g, dlam_x : numpy.ndarray
+        (m, k), (n, k) multiplier derivatives.
+    dJ : numpy.ndarray
+        (k,) d f* / d theta by the chain rule through dw.
+    dJ_envelope : numpy.ndarray
+        (k,) d f* / d theta from the multipliers (envelope theorem).
+    valid : numpy.ndarray
+        (k,) bool: the two-sided derivative exists with this active set.
+    reasons : list of list of str
+        Per direction, why it is not valid (or warnings).
+    valid_step : numpy.ndarray
+        (k,) the parameter step (either sign, in units of the direction) over which the
+        linearised active set stays the same (inf if nothing changes).
+    diagnostics : dict
+        Active-set counts, weakly active lists, LICQ and SOSC checks, timings.
+    """
+
+    dw: np.ndarray
+    dlam_g: np.ndarray
+    dlam_x: np.ndarray
+    dJ: np.ndarray
+    dJ_envelope: np.ndarray
+    valid: np.ndarray
+    reasons: list
+    valid_step: np.ndarray
+    diagnostics: dict = field(default_factory=dict)
+
+
+def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
+    """LICQ (singular values of A) and SOSC (reduced Hessian eigenvalues) checks."""
+    out: dict = {}
+    if dense:
+        Ad = A.toarray() if ma else np.zeros((0, nF))
+        sv = scipy.linalg.svdvals(Ad) if ma else np.zeros(0)
+        out["licq_sigma_min"] = float(sv.min()) if sv.size else None
+        out["licq_sigma_max"] = float(sv.max()) if sv.size else None
+        rank = int(np.sum(sv > max(Ad.shape) * np.finfo(float).eps * (sv.max() if sv.size else 1.0)))
+        out["active_rank"] = rank
+        out["licq"] = bool(rank == ma)
+        Z = scipy.linalg.null_space(Ad) if ma else np.eye(nF)
+        if Z.shape[1]:
+            ev = np.linalg.eigvalsh(Z.T @ H_FF.toarray() @ Z)
+            out["reduced_hessian_min_eig"] = float(ev.min())
+            out["reduced_hessian_max_eig"] = float(ev.max())
+            out["sosc"] = bool(ev.min() > 1e-12 * max(1.0, abs(ev.max())))
+        else:
+            out["reduced_hessian_min_eig"] = out["reduced_hessian_max_eig"] = None
+            out["sosc"] = True  # the active set fixes the solution: a vertex
+        out["null_space_dim"] = int(Z.shape[1])
+        out["method"] = "dense SVD and eigenvalues"
+        return out
+    out["method"] = "Lanczos on the factorised systems (scipy eigsh)"
+    # LICQ: sigma_min(A)^2 = 1 / lambda_max((A A')^-1); sigma_max^2 = lambda_max(A A')
+    if ma:
+        AAt = (A @ A.T).tocsc()
+        try:
+            lu = spla.splu(AAt)
+            inv = spla.LinearOperator(AAt.shape, matvec=lu.solve, dtype=float)
+            lmax_inv = spla.eigsh(inv, k=1, which="LA", return_eigenvectors=False, maxiter=2000, tol=1e-6)[0]
+            lmax = spla.eigsh(AAt, k=1, which="LA", return_eigenvectors=False, maxiter=2000, tol=1e-6)[0]
+            out["licq_sigma_min"] = float(1.0 / np.sqrt(lmax_inv))
+            out["licq_sigma_max"] = float(np.sqrt(lmax))
+            out["licq"] = bool(out["licq_sigma_min"] > 1e-10 * out["licq_sigma_max"])
+        except (RuntimeError, spla.ArpackNoConvergence) as exc:
+            out["licq"] = False
+            out["licq_sigma_min"] = 0.0
+            out["licq_note"] = f"A A' could not be factorised or iterated: {exc}"
+    else:
+        out["licq"] = True
+    # SOSC: v -> Z (Z'HZ)^-1 Z' v is one solve with the factorised KKT matrix; its
+    # non-zero eigenvalues are the inverses of the reduced Hessian's.
+    def mv(v):
+        return K_lu.solve(np.concatenate([v, np.zeros(ma)]))[:nF]
+
+    M = spla.LinearOperator((nF, nF), matvec=mv, dtype=float)
+    try:
+        hi = spla.eigsh(M, k=1, which="LA", return_eigenvectors=False, maxiter=3000, tol=1e-6)[0]
+        lo = spla.eigsh(M, k=1, which="SA", return_eigenvectors=False, maxiter=3000, tol=1e-6)[0]
+        out["reduced_hessian_min_eig"] = float(1.0 / hi) if hi > 0 else None
+        out["reduced_hessian_most_negative_eig"] = float(1.0 / lo) if lo < -1e-12 * abs(hi) else None
+        out["sosc"] = bool(hi > 0 and out["reduced_hessian_most_negative_eig"] is None)
+    except spla.ArpackNoConvergence:
+        out["sosc"] = None
+        out["sosc_note"] = "Lanczos iterations did not converge"
+    return out
+
+
+def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lbx, ubx, lbg, ubg,
+                    directions=None, dbounds=None, slack_tol: float = 1e-6, mult_tol: float = 1e-6,
+                    check_conditions: bool = True) -> KKTSensitivity:
+    """Sensitivities of a solved NLP (see the module notes).
+
+    Parameters
+    ----------
+    funcs : ParametricNLPFunctions or dict
+        Built derivative functions, or the NLP dict (``x``, ``p``, ``f``, ``g``).
+    w, lam_g, lam_x : array_like
+        Primal solution and multipliers (CasADi's convention).
+    p : array_like
+        Parameter values of the solve.
+    lbx, ubx, lbg, ubg : array_like
+        Bounds of the solve.
+    directions : array_like, optional
+        (n_p, k) parameter directions d (default: the identity, one per parameter).
+    dbounds : dict, optional
+        Derivatives of bounds along the directions: ``"x"`` (n, k) for the variable bounds
+        (used where a bound is active, e.g. a fixed initial state), ``"g"`` (m, k) for the
+        constraint bounds.
+    slack_tol, mult_tol : float
+        Active-set thresholds (slack relative to 1 + |bound|; multipliers absolute).
+    check_conditions : bool
+        Run the LICQ and SOSC checks.
+
+    Returns
+    -------
+    KKTSensitivity
+    """
+    t_all = time.perf_counter()
+    if isinstance(funcs, dict):
+        funcs = ParametricNLPFunctions(funcs)
+    w, lam_g, lam_x, p = (np.asarray(a, dtype=float).ravel() for a in (w, lam_g, lam_x, p))
+    lbx, ubx, lbg, ubg = (np.asarray(a, dtype=float).ravel() for a in (lbx, ubx, lbg, ubg))
+    n, m, n_p = funcs.n, funcs.m, funcs.n_p
+    D = np.eye(n_p) if directions is None else np.asarray(directions, dtype=float).reshape(n_p, -1)
+    k = D.shape[1]
+    dbx = np.zeros((n, k)) if dbounds is None or dbounds.get("x") is None else np.asarray(dbounds["x"], float).reshape(n, k)
+    dbg = np.zeros((m, k)) if dbounds is None or dbounds.get("g") is None else np.asarray(dbounds["g"], float).reshape(m, k)
+
+    t0 = time.perf_counter()
+    ev = funcs(w, p, lam_g)
+    t_eval = time.perf_counter() - t0
+    cg = classify_constraints(ev["g"], lbg, ubg, lam_g, slack_tol, mult_tol)
+    cx = classify_constraints(w, lbx, ubx, lam_x, slack_tol, mult_tol)
+    act_g = np.isin(cg["status"], ["equality", "lower", "upper"])
+    act_x = np.isin(cx["status"], ["equality", "lower", "upper"])
+    Fi = np.flatnonzero(~act_x)
+    Bi = np.flatnonzero(act_x)
+    ai = np.flatnonzero(act_g)
+    nF, ma = Fi.size, ai.size
+
+    H, J = ev["H"].tocsc(), ev["J"].tocsr()
+    H_FF = H[Fi][:, Fi]
+    H_FB = H[Fi][:, Bi]
+    A = J[ai][:, Fi].tocsc()
+    A_B = J[ai][:, Bi]
+    K = sp.bmat([[H_FF, A.T], [A, None]], format="csc")
+    t0 = time.perf_counter()
+    try:
+        K_lu = spla.splu(K)
+        singular = None
+    except RuntimeError as exc:  # exactly singular: LICQ or SOSC fails
+        K_lu, singular = None, str(exc)
+    t_fact = time.perf_counter() - t0
+
+    L_wp, g_p = ev["L_wp"].toarray() if n_p else np.zeros((n, 0)), ev["g_p"].toarray() if n_p else np.zeros((m, 0))
+    LwpD, gpD = L_wp @ D, g_p @ D
+    dwB = dbx[Bi]
+    rhs1 = -LwpD[Fi] - (H_FB @ dwB if Bi.size else 0)
+    rhs2 = -gpD[ai] - (A_B @ dwB if Bi.size else 0) + dbg[ai]
+    t0 = time.perf_counter()
+    dw = np.full((n, k), np.nan)
+    dlam_g = np.zeros((m, k))
+    dlam_x = np.zeros((n, k))
+    if K_lu is not None:
+        sol = K_lu.solve(np.vstack([rhs1, rhs2]))
+        sol = sol.reshape(nF + ma, k)
+        dw[Fi] = sol[:nF]
+        dw[Bi] = dwB
+        dlam_g[ai] = sol[nF:]
+        # stationarity rows of the bound-held variables give their bound multipliers
+        Hdw = H @ dw
+        dlam_x[Bi] = -(Hdw[Bi] + LwpD[Bi] + (J[:, Bi].T @ dlam_g))
+    t_solve = time.perf_counter() - t0
+
+    dJ = ev["f_w"] @ np.nan_to_num(dw) + ev["f_p"] @ D
+    # envelope theorem: dL/dp minus what the moving bounds cost (dJ/db = -lam)
+    dJ_env = ev["L_p"] @ D - lam_g @ dbg - lam_x @ dbx
+
+    # --- validity of the active set along every direction ---------------------------
+    dg = (J @ np.nan_to_num(dw)) + gpD
+    valid = np.ones(k, dtype=bool)
+    reasons: list[list[str]] = [[] for _ in range(k)]
+    step = np.full(k, np.inf)
+    gs, xs = cg["status"], cx["status"]
+    g_val = ev["g"]
+    for j in range(k):
+        if K_lu is None:
+            valid[j] = False
+            reasons[j].append(f"KKT matrix singular ({singular}): LICQ or second-order sufficiency fails")
+            continue
+        # weakly active rows: moving into the infeasible side means the active set
+        # changes for one sign of the step: no two-sided derivative
+        for kind, st, rate, lam, what in (("g", gs, dg[:, j] - dbg[:, j], lam_g, "constraint"),
+                                          ("x", xs, dw[:, j] - dbx[:, j], lam_x, "bound")):
+            tol_rate = 1e-9 * max(1.0, float(np.nanmax(np.abs(rate))) if rate.size else 1.0)
+            for side, sign in (("weak-lower", 1.0), ("weak-upper", -1.0)):
+                bad = np.flatnonzero((st == side) & (np.abs(rate) > tol_rate))
+                if bad.size:
+                    valid[j] = False
+                    reasons[j].append(
+                        f"{bad.size} weakly active {what}(s) (slack and multiplier ~ 0) move off their "
+                        f"bound: the active set changes with the sign of the step (first: {kind}[{bad[0]}])"
+                    )
+                    step[j] = 0.0
+            cmp = np.flatnonzero(st == "complementarity")
+            if cmp.size:
+                reasons[j].append(f"{cmp.size} {what}(s) with a clear multiplier but a slack: not converged")
+        # linearised distance (for either sign of the step) to an active-set change:
+        # a strongly active multiplier reaching zero ...
+        for lam, dlam, st in ((lam_g, dlam_g[:, j], gs), (lam_x, dlam_x[:, j], xs)):
+            on = np.isin(st, ["lower", "upper"]) & (np.abs(dlam) > 0)
+            if on.any():
+                step[j] = min(step[j], float(np.min(np.abs(lam[on] / dlam[on]))))
+        # ... or an inactive constraint reaching one of its bounds
+        for val, rate, lb, ub, st in ((g_val, dg[:, j], lbg, ubg, gs), (w, dw[:, j], lbx, ubx, xs)):
+            ina = (st == "inactive") & (np.abs(rate) > 0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_lo = np.where(ina & np.isfinite(lb), (val - lb) / np.abs(rate), np.inf)
+                t_up = np.where(ina & np.isfinite(ub), (ub - val) / np.abs(rate), np.inf)
+            step[j] = min(step[j], float(np.min(t_lo, initial=np.inf)), float(np.min(t_up, initial=np.inf)))
+    dw[:, ~valid] = np.nan
+
+    diag = {
+        "n_variables": n, "n_constraints": m, "n_parameters": n_p,
+        "active_constraints": int(ma), "active_bounds": int(Bi.size),
+        "equalities": int(np.sum(gs == "equality")), "fixed_variables": int(np.sum(xs == "equality")),
+        "strongly_active_inequalities": int(np.sum(np.isin(gs, ["lower", "upper"]))),
+        "strongly_active_bounds": int(np.sum(np.isin(xs, ["lower", "upper"]))),
+        "weakly_active_constraints": np.flatnonzero(np.isin(gs, ["weak-lower", "weak-upper"])).tolist(),
+        "weakly_active_bounds": np.flatnonzero(np.isin(xs, ["weak-lower", "weak-upper"])).tolist(),
+        "complementarity_violations": int(np.sum(gs == "complementarity") + np.sum(xs == "complementarity")),
+        "slack_tol": slack_tol, "mult_tol": mult_tol,
+        "kkt_singular": singular,
+        "time_eval_s": t_eval, "time_factorise_s": t_fact, "time_solve_s": t_solve,
+        "time_build_s": funcs.build_s,
+    }
+    if check_conditions and K_lu is not None:
+        t0 = time.perf_counter()
+        diag.update(_licq_sosc(H_FF, A, K_lu, nF, ma, dense=nF <= DENSE_LIMIT))
+        diag["time_checks_s"] = time.perf_counter() - t0
+    elif K_lu is None:
+        diag.update({"licq": None, "sosc": None})
+    diag["time_total_s"] = time.perf_counter() - t_all
+    diag["status_g"] = gs
+    diag["status_x"] = xs
+    return KKTSensitivity(dw, dlam_g, dlam_x, dJ, dJ_env, valid, reasons, step, diag)

@@ -1,0 +1,158 @@
+"""A circulation DAE with chosen model numbers as parameters, and how its rest state moves.
+
+Changing a model number (a wall constant, a height, a transmission) changes more than the
+right-hand side: the 1-G resting state x_rest that every run starts from, the baroreflex
+set point ``reflex.p_set`` (the resting sensed pressure) and the reference pressures of
+local autoregulation (the resting transmural pressures upstream of the myogenic
+connections) all follow. :func:`parametric_model` builds the DAE with
+
+* the selected numbers theta as parameters (the wall constants always are),
+* the myogenic reference pressures as extra parameters ``connections.<k>.myogenic_ref``
+  (mmHg), so that their dependence can be carried,
+
+and the total derivatives d p / d theta, d x_rest / d theta, d z_rest / d theta by the
+implicit function theorem on the resting-state equations (every volume balance but one,
+the blood-volume constraint, the algebraic equations, heart rate at its resting value:
+the conditions :func:`antig.model.steady.rest_state` solves). :meth:`ParametricModel.at`
+re-solves those equations by Newton's method at other theta: the independent check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from ..model import dae as dae_mod
+from ..model.dae import CirculationDAE
+from ..model.spec import ModelSpec
+from ..model.steady import rest_state
+from .params import parameter_unit, resolve_parameters
+
+__all__ = ["ParametricModel", "parametric_model"]
+
+
+@dataclass
+class ParametricModel:
+    """A beat-averaged DAE whose parameters include theta, with the rest-state derivatives.
+
+    Attributes
+    ----------
+    dae : CirculationDAE
+        ``p`` = the DAE's own parameters (walls, ``reflex.p_set``, theta) followed by the
+        myogenic reference pressures; ``p_values``, ``x_rest``, ``z_rest`` nominal.
+    names : list of str
+        theta, full names.
+    theta : numpy.ndarray
+        Nominal values of theta (internal model units, see ``units``).
+    units : list of str
+    dp_dtheta : numpy.ndarray
+        (n_p, n_theta) total derivative of the parameter vector (theta's own columns,
+        ``reflex.p_set`` and the myogenic references through the rest state).
+    dx0_dtheta, dz0_dtheta : numpy.ndarray
+        (n_x, n_theta), (n_z, n_theta) derivatives of the resting state.
+    """
+
+    dae: CirculationDAE
+    names: list
+    theta: np.ndarray
+    units: list
+    dp_dtheta: np.ndarray
+    dx0_dtheta: np.ndarray
+    dz0_dtheta: np.ndarray
+    _base: CirculationDAE = None
+    _myo: tuple = ()
+
+    def at(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p_values, x_rest, z_rest) at other theta, by a fresh Newton solve of the rest state."""
+        theta = np.asarray(theta, dtype=float)
+        base = self._base.with_parameters(**dict(zip(self.names, theta)))
+        x, z, p_set = rest_state(base)
+        base = base.with_parameters(**{"reflex.p_set": p_set})
+        refs = _references(base, self._myo, x, z)
+        pv = self.dae.p_values.copy()
+        for nm, v in zip(self.names, theta):
+            pv[self.dae.index("p", nm)] = v
+        pv[self.dae.index("p", "reflex.p_set")] = p_set
+        for (k, _src), r in zip(self._myo, refs):
+            pv[self.dae.index("p", f"connections.{k}.myogenic_ref")] = r
+        return pv, x, z
+
+
+def _references(base, myo, x, z) -> np.ndarray:
+    """Resting transmural pressures upstream of the myogenic connections, mmHg."""
+    if not myo:
+        return np.zeros(0)
+    f = base.output_function([f"ptm_{src}" for _, src in myo])
+    return np.array(f(0.0, x, z, base.u_rest(), base.p_values)).ravel()
+
+
+def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> ParametricModel:
+    """Build the beat-averaged DAE with parameters ``names`` and its rest-state derivatives.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+    names : str or list of str
+        Parameter names (short names allowed, see :func:`resolve_parameters`).
+    where : str
+        Where the names came from (for the error message).
+
+    Returns
+    -------
+    ParametricModel
+    """
+    names = resolve_parameters(names, spec, where)
+    walls_p = [n for n in names if n.startswith("walls.")]
+    free = tuple(n for n in names if n not in walls_p)
+    # pass 1: without autoregulation (its references are the resting pressures, so the
+    # resting state is the same with it on), as antig.model.dae.build_dae does
+    base, _ = dae_mod._assemble(spec, "beat-averaged", free, myogenic_ref=None)
+    x0, z0, p_set = rest_state(base)
+    base = base.with_parameters(**{"reflex.p_set": p_set})
+    myo = tuple((k, c.source) for k, c in spec.connections.items() if c.myogenic_gain > 0)
+    refs = _references(base, myo, x0, z0)
+    ref_syms = {k: ca.SX.sym(f"connections.{k}.myogenic_ref") for k, _ in myo}
+    dae, _ = dae_mod._assemble(spec, "beat-averaged", free, myogenic_ref=ref_syms)
+    p_ext = ca.vertcat(dae.p, *[ref_syms[k] for k, _ in myo])
+    p_names = list(dae.p_names) + [f"connections.{k}.myogenic_ref" for k, _ in myo]
+    pv = dae.p_values.copy()
+    pv[dae.p_names.index("reflex.p_set")] = p_set
+    dae = replace(dae, p=p_ext, p_names=p_names, p_values=np.concatenate([pv, refs]),
+                  x_rest=x0, z_rest=z0)
+
+    # --- implicit function theorem on the resting-state equations (of pass 1) ----------
+    i_set = base.index("p", "reflex.p_set")
+    t_sub = ca.vertcat(base.t, base.u)
+    rest_in = ca.vertcat(0.0, ca.DM(base.u_rest()))
+    ode = ca.substitute(base.ode, t_sub, rest_in)
+    alg = ca.substitute(base.alg, t_sub, rest_in)
+    bv = ca.substitute(base.outputs["blood_volume"], t_sub, rest_in)
+    i_vol = base.index("x", f"V_{spec.right_heart.target}")
+    eqs = [ode[k] for k in range(ode.numel())]
+    eqs[i_vol] = bv - spec.blood_volume
+    eqs.append(base.x[base.index("x", "hr")] - spec.reflex.effectors["hr"].rest)
+    R = ca.vertcat(*eqs, alg)
+    v = ca.vertcat(base.x, base.z, base.p[i_set])
+    th = ca.vertcat(*[base.p[base.index("p", n)] for n in names])
+    ptm = ca.vertcat(*[base.outputs[f"ptm_{src}"] for _, src in myo]) if myo else ca.SX(0, 1)
+    ptm = ca.substitute(ptm, t_sub, rest_in)
+    fj = ca.Function("rest_jac", [base.x, base.z, base.p],
+                     [R, ca.jacobian(R, v), ca.jacobian(R, th), ca.jacobian(ptm, v), ca.jacobian(ptm, th)])
+    res, Rv, Rth, Pv, Pth = (np.array(a) for a in fj(x0, z0, base.p_values))
+    if np.abs(res).max() > 1e-6:
+        raise RuntimeError(f"rest state residual {np.abs(res).max():.3g}: not a resting state")
+    dv = -np.linalg.solve(Rv, Rth)  # (n_x + n_z + 1, n_theta); small and dense
+    nx, nz = len(base.x_names), len(base.z_names)
+    dref = Pv @ dv + Pth if myo else np.zeros((0, len(names)))
+    dp = np.zeros((len(p_names), len(names)))
+    for j, n in enumerate(names):
+        dp[p_names.index(n), j] = 1.0
+    dp[p_names.index("reflex.p_set")] = dv[nx + nz]
+    for i, (k, _) in enumerate(myo):
+        dp[p_names.index(f"connections.{k}.myogenic_ref")] = dref[i]
+    theta = np.array([dae.p_values[p_names.index(n)] for n in names])
+    return ParametricModel(dae=dae, names=names, theta=theta, units=[parameter_unit(n) for n in names],
+                           dp_dtheta=dp, dx0_dtheta=dv[:nx], dz0_dtheta=dv[nx:nx + nz],
+                           _base=base, _myo=myo)

@@ -1,0 +1,89 @@
+"""Which model numbers a sensitivity is taken with respect to: names, short names, units.
+
+Valid names are the wall constants of every wall group (``walls.<group>.A``, ``.B`` and
+the ventricle's ``B_systole``) and every other model number
+:func:`antig.model.dae.free_parameter_names` lists (``levels.eye``,
+``compartments.ven_thigh.suit_transmission``, ``reflex.effectors.hr.delay``, ...). A
+short name without a dot (``A``, ``B``, ``suit_transmission``) stands for every full name
+that ends in it; a full name is taken as it is. ``reflex.p_set`` is not selectable: it is
+derived from the resting state, and its dependence on the other parameters is included
+in every sensitivity.
+"""
+
+from __future__ import annotations
+
+from ..model.dae import free_parameter_names
+from ..model.spec import ModelSpec
+
+__all__ = ["SensitivityError", "valid_parameter_names", "resolve_parameters", "parameter_unit"]
+
+#: internal model unit of a parameter, by the last component of its name
+_UNITS = {
+    "A": "1", "B": "mmHg", "B_systole": "mmHg", "p0": "mmHg", "intrathoracic_pressure": "mmHg",
+    "casson_yield_stress": "dyn/cm^2", "casson_viscosity": "P", "density": "g/cm^3",
+    "height": "cm", "radius": "cm", "thickness": "cm", "delay": "s", "time_constant": "s",
+    "resistance": "mmHg s/mL", "pulse_compliance": "mL/mmHg", "gain": "mL/mmHg",
+    "sv_max": "mL", "seat_back_angle": "rad", "myogenic_ref": "mmHg",
+}
+
+
+class SensitivityError(ValueError):
+    """A sensitivity request that cannot be honoured (unknown parameter name, ...)."""
+
+
+def valid_parameter_names(spec: ModelSpec) -> list[str]:
+    """Every parameter name a sensitivity can be taken with respect to, sorted."""
+    return sorted(set(free_parameter_names(spec)) - {"reflex.p_set"})
+
+
+def parameter_unit(name: str) -> str:
+    """Internal model unit of parameter ``name`` (``walls.veins.B`` -> ``mmHg``)."""
+    if name.startswith("levels.") or name.startswith("compartments.") and name.endswith(".height"):
+        return "cm"
+    if name.startswith("tissue_pressure_per_g."):
+        return "mmHg/G"
+    return _UNITS.get(name.rsplit(".", 1)[-1], "1")
+
+
+def resolve_parameters(names, spec: ModelSpec, where: str = "parameters") -> list[str]:
+    """Full parameter names for the requested ones (short names expand to every group).
+
+    Parameters
+    ----------
+    names : str or iterable of str
+        Names, or one comma-separated string (``"A,B"``).
+    spec : ModelSpec
+    where : str
+        What to name in an error (a file and key, or ``--params``).
+
+    Returns
+    -------
+    list of str
+        Full names, in request order, without repeats.
+
+    Raises
+    ------
+    SensitivityError
+        For an empty request or an unknown name (the message lists the valid names).
+    """
+    if isinstance(names, str):
+        names = names.split(",")
+    names = [str(n).strip() for n in names if str(n).strip()]
+    valid = valid_parameter_names(spec)
+    if not names:
+        raise SensitivityError(f"{where}: no parameters given; valid names: {', '.join(valid)}")
+    out: list[str] = []
+    for n in names:
+        if n in valid:
+            hits = [n]
+        elif "." not in n:
+            hits = [v for v in valid if v.rsplit(".", 1)[-1] == n]
+        else:
+            hits = []
+        if not hits:
+            raise SensitivityError(
+                f"{where}: unknown parameter {n!r}; valid names (or their last component, "
+                f"e.g. A or B for every wall group): {', '.join(valid)}"
+            )
+        out += [h for h in hits if h not in out]
+    return out

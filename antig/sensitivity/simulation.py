@@ -1,0 +1,192 @@
+"""Sensitivities of a simulation: d y(t) / d theta for named outputs, and of scalar summaries.
+
+The trajectories come from the same SUNDIALS integrator as :func:`antig.simulate.simulate`
+(IDAS for the beat-averaged DAE); their derivatives are forward sensitivities of that
+integrator (CasADi differentiates the integrator call: IDAS integrates the sensitivity
+equations alongside the states, one direction per parameter), seeded with the total
+derivatives of the initial state and of the parameter vector (rest state, baroreflex set
+point and autoregulation references move with theta, :mod:`antig.sensitivity.model`).
+
+Scalar summaries:
+
+* the minimum of an output over a window, min_t y(t; theta): by the envelope argument its
+  derivative is d y / d theta at the minimising time (on the output grid);
+* the G at which an output first falls through a criterion (the predicted tolerance of a
+  gradual-onset run): with t* defined by y(t*; theta) = c, the implicit function theorem
+  gives dt*/dtheta = -(d y/d theta)(t*) / (dy/dt)(t*), and dG*/dtheta = G'(t*) dt*/dtheta
+  (the crossing is located by linear interpolation on the output grid, and so are its
+  derivatives).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..profiles import GProfile
+from ..simulate import input_expressions
+from .model import ParametricModel
+
+__all__ = ["SimulationSensitivity", "simulation_sensitivity", "min_sensitivity", "crossing_sensitivity"]
+
+
+@dataclass
+class SimulationSensitivity:
+    """Outputs of a run and their derivatives with respect to theta.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Output grid, s.
+    names : list of str
+        theta.
+    outputs : dict of str to numpy.ndarray
+        y(t) per output.
+    d_outputs : dict of str to numpy.ndarray
+        (n_t, n_theta) d y(t) / d theta per output.
+    gz : numpy.ndarray
+        G(t).
+    info : dict
+        Wall times.
+    """
+
+    t: np.ndarray
+    names: list
+    outputs: dict
+    d_outputs: dict
+    gz: np.ndarray
+    info: dict = field(default_factory=dict)
+
+
+def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", pressure_breathing: bool = False,
+                           outputs=("p_eye", "p_arch", "p_brain"), t_end: float | None = None, dt: float = 0.05,
+                           rtol: float = 1e-8, atol: float = 1e-8, theta=None) -> SimulationSensitivity:
+    """Simulate and differentiate the named outputs with respect to theta.
+
+    Parameters
+    ----------
+    pm : ParametricModel
+    profile : GProfile
+    suit : {"none", "standard"} or SuitSchedule
+    pressure_breathing : bool
+    outputs : sequence of str
+        DAE outputs to differentiate (at least one).
+    t_end, dt : float
+        End time (default profile end + 5 s) and output step, s.
+    rtol, atol : float
+        Integrator tolerances (they apply to the sensitivities too).
+    theta : array_like, optional
+        Evaluate at other parameter values (rest state re-solved); default nominal.
+
+    Returns
+    -------
+    SimulationSensitivity
+    """
+    dae = pm.dae
+    unknown = [o for o in outputs if o not in dae.outputs]
+    if unknown:
+        raise KeyError(f"unknown output(s) {', '.join(unknown)}; outputs: {', '.join(dae.outputs)}")
+    started = time.perf_counter()
+    t0 = float(profile.knots[0][0])
+    t_end = float(profile.duration + 5.0) if t_end is None else float(t_end)
+    n = int(round((t_end - t0) / dt))
+    grid = t0 + dt * np.arange(n + 1)
+    if theta is None:
+        p_val, x0, z0 = dae.p_values, dae.x_rest, dae.z_rest
+    else:
+        p_val, x0, z0 = pm.at(theta)
+    u = input_expressions(dae, profile, suit, pressure_breathing)
+    problem = {"t": dae.t, "x": dae.x, "z": dae.z, "p": dae.p,
+               "ode": ca.substitute(dae.ode, dae.u, u), "alg": ca.substitute(dae.alg, dae.u, u)}
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "calc_ic": True}
+    F = ca.integrator("sens", "idas", problem, float(grid[0]), grid, opts)
+    xs, ps = ca.MX.sym("x0", x0.size), ca.MX.sym("p", p_val.size)
+    r = F(x0=xs, p=ps, z0=z0)
+    U = np.array(ca.Function("u", [dae.t], [u]).map(grid.size)(grid))
+    yf = dae.output_function(list(outputs)).map(grid.size)
+    Y = yf(ca.DM(grid).T, r["xf"], r["zf"], ca.DM(U), ca.repmat(ps, 1, grid.size))  # (n_out, n_t)
+    seeds = ca.DM(np.vstack([pm.dx0_dtheta, pm.dp_dtheta]))
+    dY = ca.jtimes(ca.vec(Y), ca.vertcat(xs, ps), seeds)
+    fun = ca.Function("sens", [xs, ps], [Y, dY])
+    Yv, dYv = (np.array(a) for a in fun(x0, p_val))
+    k = len(pm.names)
+    dYv = dYv.reshape(grid.size, len(outputs), k)  # vec is column-major: output index fastest
+    gz = np.asarray(profile(grid), dtype=float).ravel()
+    return SimulationSensitivity(
+        t=grid, names=list(pm.names),
+        outputs={o: Yv[i] for i, o in enumerate(outputs)},
+        d_outputs={o: dYv[:, i, :] for i, o in enumerate(outputs)},
+        gz=gz, info={"wall_time_s": time.perf_counter() - started, "directions": k},
+    )
+
+
+def min_sensitivity(t, y, dy, t_from: float | None = None, t_to: float | None = None) -> dict:
+    """The minimum of y over a window and its derivative (envelope: dy at the argmin).
+
+    Parameters
+    ----------
+    t, y : numpy.ndarray
+        Grid and values.
+    dy : numpy.ndarray
+        (n_t, k) derivatives.
+    t_from, t_to : float, optional
+        Window, s.
+
+    Returns
+    -------
+    dict
+        ``value``, ``t_s``, ``d`` (k,).
+    """
+    act = np.ones(t.size, dtype=bool)
+    if t_from is not None:
+        act &= t >= t_from - 1e-12
+    if t_to is not None:
+        act &= t <= t_to + 1e-12
+    i = np.flatnonzero(act)[int(np.argmin(y[act]))]
+    return {"value": float(y[i]), "t_s": float(t[i]), "d": np.asarray(dy[i], dtype=float)}
+
+
+def crossing_sensitivity(t, y, dy, criterion: float, gz=None, t_from: float | None = None) -> dict | None:
+    """The first downward crossing of ``criterion`` by y (and G there) and its derivatives.
+
+    Parameters
+    ----------
+    t, y : numpy.ndarray
+    dy : numpy.ndarray
+        (n_t, k) derivatives.
+    criterion : float
+    gz : numpy.ndarray, optional
+        G on the grid (then the G at the crossing and its derivative are returned).
+    t_from : float, optional
+        Ignore crossings before this time, s.
+
+    Returns
+    -------
+    dict or None
+        ``t_s``, ``dt`` (k,), and ``g``, ``dg`` (k,) when ``gz`` is given; None if y never
+        falls through the criterion.
+    """
+    below = y < criterion
+    if t_from is not None:
+        below &= t >= t_from
+    idx = np.flatnonzero(below[1:] & ~below[:-1])
+    if not idx.size:
+        return None
+    i = int(idx[0])  # crossing between grid points i and i + 1
+    h = t[i + 1] - t[i]
+    s = (y[i] - criterion) / (y[i] - y[i + 1])
+    ts = t[i] + s * h
+    slope = (y[i + 1] - y[i]) / h
+    dyi = (1 - s) * dy[i] + s * dy[i + 1]
+    # exact derivative of the interpolated crossing t* = t_i + h s, s = (y_i - c)/(y_i - y_i+1):
+    # h ds = h [(1 - s) dy_i + s dy_i+1] / (y_i - y_i+1) = -(interpolated dy) / slope
+    dts = -dyi / slope
+    out = {"t_s": float(ts), "dt": dts}
+    if gz is not None:
+        gslope = (gz[i + 1] - gz[i]) / h
+        out["g"] = float(gz[i] + s * (gz[i + 1] - gz[i]))
+        out["dg"] = gslope * dts
+    return out
