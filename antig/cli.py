@@ -1,8 +1,7 @@
 """antig's command line: argument parsing, progress and exit codes; no physics.
 
 Exit codes: 0 success, 2 bad input (unknown file, key, unit or value), 1 unexpected
-failure. Commands: ``simulate``, ``validate``, ``walls``; ``solve`` and ``sensitivity``
-follow with the optimisation issues.
+failure. Commands: ``simulate``, ``validate``, ``walls``, ``solve``, ``sensitivity``.
 """
 
 from __future__ import annotations
@@ -124,6 +123,52 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return {"optimal": EXIT_OK, "infeasible": EXIT_INFEASIBLE}.get(res.status, EXIT_ERROR)
 
 
+def _cmd_sensitivity(args: argparse.Namespace) -> int:
+    from .ocp.solve import load_optimization_problem
+    from .sensitivity.export import write_sensitivity
+    from .sensitivity.optimal import check_by_resolves, optimal_sensitivity, sensitivity_parameters
+    from .sensitivity.params import SensitivityError, resolve_parameters
+
+    out = Path(args.out)
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise FileExistsError(f"{out}: exists and is not empty (use --force to overwrite)")
+    op = load_optimization_problem(args.problem, intervals=args.intervals)
+    names, where = sensitivity_parameters(op, args.params)
+    names = resolve_parameters(names, op.problem.model, where)  # fail fast, before the solve
+    print(f"antig sensitivity: {op.problem.name}; {len(names)} parameter(s): {', '.join(names)}", flush=True)
+    try:
+        sens = optimal_sensitivity(op, names, verbose=args.verbose)
+    except SensitivityError as exc:
+        if "no optimum" in str(exc):
+            print(f"antig sensitivity: {exc}", file=sys.stderr)
+            return EXIT_INFEASIBLE
+        raise
+    tm = sens.timing
+    print(f"  J* = {sens.objective:.1f} kPa^2 s; IPOPT {tm['solve_s']:.1f} s; sensitivities {tm['kkt_s']:.2f} s "
+          f"({100 * tm['ratio_kkt_to_solve']:.0f} % of the solve)", flush=True)
+    if args.check:
+        print("  checking by warm-started re-solves (central differences, +/-10 % band)...", flush=True)
+        check_by_resolves(sens)
+    d = sens.kkt.diagnostics
+    print(f"  active set: {d['active_constraints']} constraints, {d['active_bounds']} bounds, "
+          f"{len(d['weakly_active_constraints']) + len(d['weakly_active_bounds'])} weakly active; "
+          f"LICQ {d.get('licq')}; second-order sufficiency {d.get('sosc')}")
+    for j, n in enumerate(sens.names):
+        line = (f"  {n} = {sens.theta[j]:.6g} {sens.units[j]}: dJ/dp {sens.dJ[j]:.4g} (envelope "
+                f"{sens.dJ_envelope[j]:.4g}), normalised {sens.dJ_normalised[j]:.3f}; d margin/dp "
+                f"(fixed schedule) {sens.d_margin_fixed[j]:.4g} mmHg/{sens.units[j]}")
+        if not sens.kkt.valid[j]:
+            line += "; NO two-sided derivative: " + "; ".join(sens.kkt.reasons[j])
+        if sens.check:
+            c = sens.check[n]
+            line += f"; FD check: dJ rel err {c['rel_err_dJ']:.1e}, du rel err {c['rel_err_du']:.1e}"
+        print(line)
+    files = write_sensitivity(sens, out, force=args.force)
+    for p in files.values():
+        print(f"  wrote {p}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``antig`` command (all subcommands).
 
@@ -218,6 +263,36 @@ def build_parser() -> argparse.ArgumentParser:
                        help="collocation intervals (default: the file's [solver] intervals)")
     solve.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
     solve.set_defaults(func=_cmd_solve)
+
+    sens = sub.add_parser(
+        "sensitivity",
+        help="post-optimal sensitivities of an optimal schedule to model parameters (A, B, ...)",
+        description=(
+            "Solve the optimisation problem of PROBLEM.toml and differentiate the optimum with "
+            "respect to model parameters by the implicit function theorem on its KKT system "
+            "(explicit active set, LICQ and second-order checks, envelope cross-check). Writes "
+            "DIR/sensitivity.json, DIR/schedule_sensitivity.csv (t_s, d_suit_<bladder>_kPa_d_<param>) "
+            "and DIR/sensitivity.png. Exit 0 ok, 2 bad input (unknown parameter: the valid names "
+            "are listed), 3 no optimum."
+        ),
+        epilog=(
+            "examples:\n"
+            "  antig sensitivity problems/ror-7g-optimize.toml --params A,B --out out/sens\n"
+            "  antig sensitivity problems/ror-7g-optimize.toml --params walls.veins.B,levels.eye --out out/s2 --check\n"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sens.add_argument("problem", metavar="PROBLEM.toml", help="optimisation problem file")
+    sens.add_argument("--params", default=None, metavar="A,B,...",
+                      help="comma-separated parameter names; a short name (A, B, suit_transmission) stands "
+                      "for every group (default: the file's [sensitivity] parameters)")
+    sens.add_argument("--out", required=True, metavar="DIR", help="output directory (must be new or empty)")
+    sens.add_argument("--check", action="store_true",
+                      help="also check by central differences of warm-started re-solves and re-solve at +/-10 %%")
+    sens.add_argument("--intervals", type=int, default=None, metavar="N", help="collocation intervals")
+    sens.add_argument("--force", action="store_true", help="write into an existing non-empty DIR")
+    sens.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
+    sens.set_defaults(func=_cmd_sensitivity)
 
     val = sub.add_parser(
         "validate",

@@ -159,6 +159,15 @@ class KKTSensitivity:
     diagnostics: dict = field(default_factory=dict)
 
 
+def _extreme_eig(op, n: int, which: str) -> float:
+    """Largest ("LA") or smallest ("SA") eigenvalue of a symmetric operator (Lanczos)."""
+    if n <= 3:  # ARPACK needs k < n: apply the operator to the identity instead
+        M = np.column_stack([op.matvec(e) for e in np.eye(n)])
+        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
+        return float(ev.max() if which == "LA" else ev.min())
+    return float(spla.eigsh(op, k=1, which=which, return_eigenvectors=False, maxiter=3000, tol=1e-6)[0])
+
+
 def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
     """LICQ (singular values of A) and SOSC (reduced Hessian eigenvalues) checks."""
     out: dict = {}
@@ -189,8 +198,8 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
         try:
             lu = spla.splu(AAt)
             inv = spla.LinearOperator(AAt.shape, matvec=lu.solve, dtype=float)
-            lmax_inv = spla.eigsh(inv, k=1, which="LA", return_eigenvectors=False, maxiter=2000, tol=1e-6)[0]
-            lmax = spla.eigsh(AAt, k=1, which="LA", return_eigenvectors=False, maxiter=2000, tol=1e-6)[0]
+            lmax_inv = _extreme_eig(inv, ma, "LA")
+            lmax = _extreme_eig(spla.aslinearoperator(AAt), ma, "LA")
             out["licq_sigma_min"] = float(1.0 / np.sqrt(lmax_inv))
             out["licq_sigma_max"] = float(np.sqrt(lmax))
             out["licq"] = bool(out["licq_sigma_min"] > 1e-10 * out["licq_sigma_max"])
@@ -207,8 +216,8 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
 
     M = spla.LinearOperator((nF, nF), matvec=mv, dtype=float)
     try:
-        hi = spla.eigsh(M, k=1, which="LA", return_eigenvectors=False, maxiter=3000, tol=1e-6)[0]
-        lo = spla.eigsh(M, k=1, which="SA", return_eigenvectors=False, maxiter=3000, tol=1e-6)[0]
+        hi = _extreme_eig(M, nF, "LA")
+        lo = _extreme_eig(M, nF, "SA")
         out["reduced_hessian_min_eig"] = float(1.0 / hi) if hi > 0 else None
         out["reduced_hessian_most_negative_eig"] = float(1.0 / lo) if lo < -1e-12 * abs(hi) else None
         out["sosc"] = bool(hi > 0 and out["reduced_hessian_most_negative_eig"] is None)
