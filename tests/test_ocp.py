@@ -14,7 +14,7 @@ from antig.problem import ProblemFileError
 from antig.simulate import read_suit_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-ROR = ROOT / "problems" / "ror-7g-optimize.toml"
+ROR = ROOT / "problems" / "ror-7g.toml"
 N_COARSE = 40
 
 
@@ -33,20 +33,6 @@ def test_ror_optimal_and_margin(ror):
     # no suit violates the constraint, so the optimum must inflate
     assert res.baselines["none"]["min_margin_mmHg"] < -0.5
     assert res.effort_kPa2_s > 0
-
-
-def test_effort_below_standard_where_standard_keeps_margin(tmp_path):
-    # a constraint the standard valve also meets: heart-level (arch) pressure >= 40 mmHg
-    # throughout (its minimum is ~43 mmHg)
-    text = (ROR.read_text().replace('signal = "p_eye"', 'signal = "p_arch"')
-            .replace("min_mmHg = 21.0", "min_mmHg = 40.0").replace("from_s = 8.0", "from_s = 0.0"))
-    p = tmp_path / "p.toml"
-    p.write_text(text)
-    res = solve_problem(p, intervals=N_COARSE)
-    assert res.status == "optimal"
-    assert res.baselines["standard"]["min_margin_mmHg"] >= 0
-    assert res.min_margin_mmHg >= -0.5
-    assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
 
 
 def test_schedule_round_trip(ror, tmp_path):
@@ -74,14 +60,13 @@ def test_schedule_round_trip(ror, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="acceptance gap (issue 4): the effort is still grid-sensitive (5.6 % between "
-                   "80 and 160 intervals on the first formulation); needs refinement where the constraint is active")
 def test_objective_converges_with_intervals():
+    """Doubling the intervals changes the optimal effort by < 1 % (both re-simulated)."""
     res = solve_problem(ROR, intervals=80)
     fine = solve_problem(ROR, intervals=160)
     assert res.status == "optimal"
     assert fine.status == "optimal"
-    assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / res.effort_kPa2_s < 0.01
+    assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / fine.effort_kPa2_s < 0.01
 
 
 INFEASIBLE = """
@@ -127,3 +112,228 @@ def test_unknown_keys(tmp_path, capsys, section, key):
         load_optimization_problem(p)
     assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
     assert key in capsys.readouterr().err
+
+
+# --- parametric NLP -------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def small_tr():
+    from antig.model.dae import build_dae
+    from antig.ocp.transcription import build_transcription
+
+    op = load_optimization_problem(ROR, intervals=10)
+    dae = build_dae(op.problem.model, "beat-averaged")
+    t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
+    return op, dae, build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+
+
+def test_parameter_vector_recomputes_rest_state(small_tr):
+    import casadi as ca
+
+    op, dae, tr = small_tr
+    assert [tr.p_names[i] for i in tr.ix_p_model] == dae.p_names
+    assert np.array_equal(tr.p_default[tr.ix_p_model], dae.p_values)
+    assert np.array_equal(tr.p_default[tr.ix_p_x0], dae.x_rest)
+    iA = dae.index("p", "walls.arteries.A")
+    A_new = 1.1 * dae.p_values[iA]
+    P = tr.parameter_vector({"walls.arteries.A": A_new})
+    assert P[tr.ix_p_model][iA] == A_new
+    x0 = P[tr.ix_p_x0]
+    assert np.abs(x0 - dae.x_rest).max() > 1e-3  # the stiffer arteries move the resting state
+    # independent check: the new initial state is an equilibrium of the DAE at 1 G, no suit,
+    # with the new parameters (tolerance: rest_state's Newton tolerance 1e-10 times 1e3)
+    z = ca.rootfinder("z", "newton", ca.Function("g", [dae.z], [ca.substitute(
+        dae.function()(0.0, x0, dae.z, dae.u_rest(), P[tr.ix_p_model])[1], dae.t, 0.0)]))(dae.z_rest)
+    ode = np.array(dae.function()(0.0, x0, z, dae.u_rest(), P[tr.ix_p_model])[0]).ravel()
+    assert np.abs(ode).max() < 1e-7
+    with pytest.raises(KeyError, match="walls.nope.A"):
+        tr.parameter_vector({"walls.nope.A": 1.0})
+
+
+def test_profile_samples_are_parameters(small_tr):
+
+    op, dae, tr = small_tr
+    gz = tr.p_default[tr.ix_p_e][0]
+    assert np.allclose(gz, op.problem.profile(tr.t_colloc), atol=1e-9)
+    prof = op.problem.profile
+    P = tr.parameter_vector(profile=prof)
+    assert np.array_equal(P, tr.p_default)
+
+
+def test_g_as_decision_hook(small_tr):
+    """G as decisions fixed (lbx = ubx) to the samples gives the same constraints as G as parameters."""
+    import casadi as ca
+
+    from antig.ocp.transcription import build_transcription
+
+    op, dae, tr = small_tr
+    st = replace_settings(op.settings, pressure_breathing=False)
+    tr_g = build_transcription(dae, op.problem.profile, st, tr.t0, tr.t_end, g_as_decision=True)
+    assert tr_g.ix_e.shape == (1, tr.t_colloc.size) and tr_g.ix_p_e is None
+    rng = np.random.default_rng(0)
+    w = rng.uniform(0.5, 1.5, tr.n_w)
+    w_g = np.zeros(tr_g.n_w)
+    # the decision layouts agree except for the G block inserted after the commands
+    keep = np.setdiff1d(np.arange(tr_g.n_w), tr_g.ix_e.ravel())
+    w_g[keep] = w
+    w_g[tr_g.ix_e[0]] = tr.p_default[tr.ix_p_e][0]
+    g1 = np.array(ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])(w, tr.p_default)).ravel()
+    g2 = np.array(ca.Function("g", [tr_g.nlp["x"], tr_g.nlp["p"]], [tr_g.nlp["g"]])(w_g, tr_g.p_default)).ravel()
+    assert np.allclose(g1, g2, rtol=1e-12, atol=1e-12)
+
+
+def replace_settings(st, **kw):
+    from dataclasses import replace
+
+    return replace(st, **kw)
+
+
+@pytest.mark.slow
+def test_resolve_without_rebuild_matches_fresh_build():
+    """A parameter change through P (warm start) equals a solve of an NLP built with the new values."""
+    from antig.ocp.solve import ProtectionOCP
+    from antig.ocp.transcription import build_transcription, variant_dae
+
+    ocp = ProtectionOCP(ROR, intervals=N_COARSE)
+    r0 = ocp.solve(backoff=False)
+    iA = ocp.dae.index("p", "walls.arteries.A")
+    new = {"walls.arteries.A": 1.05 * ocp.dae.p_values[iA]}
+    r1 = ocp.solve(params=new, warm_start=r0, backoff=False)
+    assert r0.status == r1.status == "optimal"
+    assert r1.solver["iterations"] < r0.solver["iterations"]
+    fresh = ProtectionOCP(ROR, intervals=N_COARSE)
+    fresh.dae = variant_dae(fresh.dae, new)
+    fresh.transcription = build_transcription(fresh.dae, fresh.problem.problem.profile, fresh.problem.settings,
+                                              fresh.t0, fresh.t_end)
+    fresh._solvers = {}
+    r2 = fresh.solve(backoff=False)
+    assert np.array_equal(r2.nlp_solution["p"], r1.nlp_solution["p"])
+    # both are IPOPT optima of the same NLP (tol 1e-6 on the scaled problem): objectives
+    # agree to ~1e-6 relative; the parameter moved the objective by much more
+    assert abs(r1.objective - r2.objective) < 1e-4 * r2.objective
+    assert abs(r1.objective - r0.objective) > 1e-3 * r0.objective
+
+
+# --- problem files ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("old,new,key", [
+    ("max_kPa = 69.0", "max_kPa = -5.0", "max_kPa"),                      # negative bound
+    ("min_mmHg = 21.0", 'min_mmHg = "21"', "min_mmHg"),                   # a string
+    ("[suit]\n", "[suit]\nbogus_psi = 1\n", "bogus_psi"),                 # unknown key
+    ('kind = "effort"', 'kind = "energy"', "kind"),                       # unknown objective
+    ('transcription = "collocation"', 'transcription = "pseudo"', "transcription"),
+    ("[suit]\n", "[suit]\ndelay_s = -0.1\n", "delay_s"),                  # negative delay
+])
+def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key):
+    text = ROR.read_text()
+    assert old in text
+    p = tmp_path / "bad.toml"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(ProblemFileError, match=key):
+        load_optimization_problem(p)
+    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and key in err and str(p) in err
+    assert len(err.splitlines()) == 1
+
+
+def test_csv_profile_with_non_monotone_time_exit_2(tmp_path, capsys):
+    csv = tmp_path / "g.csv"
+    csv.write_text("t_s,gz\n0,1\n2,3\n1.5,4\n5,1\n")
+    text = ROR.read_text()
+    start, end = text.index("[profile]"), text.index("[suit]")
+    p = tmp_path / "csv.toml"
+    p.write_text(text[:start] + '[profile]\nkind = "csv"\nfile = "g.csv"\n\n' + text[end:])
+    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "1.5" in err and len(err.splitlines()) == 1
+
+
+def test_kpa_and_psi_keys_agree(tmp_path):
+    text = ROR.read_text().replace("max_kPa = 69.0", "max_psi = 10.0").replace(
+        "rate_limit_kPa_per_s = 50.0", "rate_limit_psi_per_s = 5.0")
+    p = tmp_path / "psi.toml"
+    p.write_text(text)
+    st = load_optimization_problem(p).settings
+    # 1 psi = 6.894757 kPa (units.py); independent constant here
+    assert st.max_kPa == pytest.approx(68.94757, rel=1e-6)
+    assert st.rate_limit_kPa_per_s == pytest.approx(34.473785, rel=1e-6)
+
+
+def test_overrides():
+    op = load_optimization_problem(ROR, overrides={"constraint.min_mmHg": 25.0, "suit": {"max_psi": 4.0},
+                                                   "solver.intervals": 30})
+    assert op.settings.min_mmHg == 25.0 and op.settings.intervals == 30
+    assert op.settings.max_kPa == pytest.approx(4 * 6.894757, rel=1e-6)
+    with pytest.raises(ProblemFileError, match="min_mmHg"):
+        load_optimization_problem(ROR, overrides={"constraint.min_mmHg": "high"})
+
+
+def test_delay_s_reaches_the_model(tmp_path):
+    p = tmp_path / "d.toml"
+    p.write_text(ROR.read_text().replace("[suit]\n", "[suit]\ndelay_s = 0.4\n"))
+    assert load_optimization_problem(p).problem.model.suit.delay == 0.4
+
+
+# --- shipped problems (slow: each is a full solve) --------------------------------------
+
+SHIPPED = ["ror-7g", "sacm", "air-combat-50s", "gor-9g-bladders"]
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return {}
+
+
+def _solve_shipped(shipped, name):
+    if name not in shipped:
+        shipped[name] = solve_problem(ROOT / "problems" / f"{name}.toml")
+    return shipped[name]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
+    res = _solve_shipped(shipped, name)
+    assert res.status == "optimal", res.solver
+    # the margin comes from the 0.01-s re-simulation, not from the NLP
+    assert res.min_margin_mmHg >= -0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ror-7g", "sacm"])
+def test_optimum_keeps_the_margin_where_the_standard_valve_fails(shipped, name):
+    res = _solve_shipped(shipped, name)
+    assert res.baselines["standard"]["min_margin_mmHg"] < -0.5  # the valve fails (shipped so)
+    assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,signal,threshold", [("ror-7g", "p_arch", 40.0), ("sacm", "p_arch", 55.0)])
+def test_optimum_uses_less_effort_where_the_standard_valve_keeps_the_margin(tmp_path, name, signal, threshold):
+    # thresholds the standard valve meets throughout (its minimum heart-level pressure is
+    # ~43 mmHg on ror-7g and ~62 mmHg on sacm with the reference model)
+    op = load_optimization_problem(ROOT / "problems" / f"{name}.toml", overrides={
+        "constraint": {"signal": signal, "min_mmHg": threshold, "from_s": 0.0}, "solver.intervals": 60})
+    res = solve_problem(op)
+    assert res.baselines["standard"]["min_margin_mmHg"] >= 0
+    assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
+    assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
+
+
+def test_local_backoff_only_where_the_resimulation_falls_short():
+    from types import SimpleNamespace
+
+    from antig.ocp.solve import local_backoff
+    from antig.ocp.transcription import OCPSettings
+
+    N, d = 10, 3
+    t_grid = np.linspace(0.0, 10.0, N + 1)
+    tr = SimpleNamespace(N=N, t_grid=t_grid, t_colloc=np.zeros(N * d))
+    t = np.linspace(0.0, 10.0, 1001)
+    sig = 21.0 + np.where((t > 5.2) & (t < 5.6), -2.0, 1.0)  # a 2-mmHg dip inside interval 5
+    resim = type("R", (), {"t": t, "__getitem__": lambda self, k: {"p_eye": sig, "gz": np.ones_like(t)}[k]})()
+    st = OCPSettings(signal="p_eye", min_mmHg=21.0)
+    inc = local_backoff(tr, resim, st, np.ones(N * d, dtype=bool)).reshape(N, d)
+    assert np.allclose(inc[4:7], 2.1)  # the interval and its neighbours: shortfall + 0.1
+    assert np.all(inc[:4] == 0) and np.all(inc[7:] == 0)
