@@ -277,8 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "examples:\n"
-            "  antig sensitivity problems/ror-7g-optimize.toml --params A,B --out out/sens\n"
-            "  antig sensitivity problems/ror-7g-optimize.toml --params walls.veins.B,levels.eye --out out/s2 --check\n"
+            "  antig sensitivity problems/ror-7g.toml --params A,B --out out/sens\n"
+            "  antig sensitivity problems/ror-7g.toml --params walls.veins.B,levels.eye --out out/s2 --check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -50,7 +50,7 @@ def test_parameter_units():
 
 
 def test_cli_unknown_parameter_exit_2(capsys, tmp_path):
-    code = main(["sensitivity", "problems/ror-7g-optimize.toml", "--params", "A,Q", "--out", str(tmp_path / "o")])
+    code = main(["sensitivity", "problems/ror-7g.toml", "--params", "A,Q", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2
     assert "unknown parameter 'Q'" in err and "walls.arteries.A" in err
@@ -59,7 +59,7 @@ def test_cli_unknown_parameter_exit_2(capsys, tmp_path):
 
 def test_cli_refuses_existing_directory(capsys, tmp_path):
     (tmp_path / "keep.txt").write_text("x")
-    code = main(["sensitivity", "problems/ror-7g-optimize.toml", "--params", "A", "--out", str(tmp_path)])
+    code = main(["sensitivity", "problems/ror-7g.toml", "--params", "A", "--out", str(tmp_path)])
     assert code == 2
     assert "--force" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "x"

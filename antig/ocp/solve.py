@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import units
 from ..datasets import read_toml
-from ..model.dae import build_dae
+from ..model.dae import CirculationDAE, build_dae
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, simulate
@@ -339,6 +339,9 @@ class ProtectionOCP:
         Further model numbers to make NLP parameters (``build_dae(..., free=...)``).
     verbose : bool
         Progress lines and IPOPT's log.
+    dae : CirculationDAE, optional
+        A prebuilt beat-averaged DAE of the model to use instead of building one (its
+        ``p_values`` and ``x_rest`` are the nominal ones).
 
     Notes
     -----
@@ -350,7 +353,7 @@ class ProtectionOCP:
     """
 
     def __init__(self, problem, intervals: int | None = None, free: tuple[str, ...] = (),
-                 verbose: bool = False):
+                 verbose: bool = False, dae: CirculationDAE | None = None):
         op = problem if isinstance(problem, OptimizationProblem) else load_optimization_problem(problem, intervals)
         if intervals is not None and op.settings.intervals != intervals:
             op = OptimizationProblem(op.problem, replace(op.settings, intervals=int(intervals)))
@@ -358,7 +361,9 @@ class ProtectionOCP:
         self.verbose = verbose
         prob, st = op.problem, op.settings
         tb = time.perf_counter()
-        self.dae = build_dae(prob.model, "beat-averaged", free=tuple(free))
+        # dae: a prebuilt beat-averaged DAE of the model (antig.sensitivity passes one whose
+        # parameters include the autoregulation references)
+        self.dae = dae if dae is not None else build_dae(prob.model, "beat-averaged", free=tuple(free))
         self.t0 = float(prob.profile.knots[0][0])
         self.t_end = float(prob.t_end_s)
         self.transcription = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end)
@@ -390,7 +395,8 @@ class ProtectionOCP:
         st["cpu_s"] = time.process_time() - cs
         return {"w": np.array(sol["x"]).ravel(), "lam_g": np.array(sol["lam_g"]).ravel(),
                 "lam_x": np.array(sol["lam_x"]).ravel(), "p": np.asarray(P, dtype=float).copy(),
-                "f": float(sol["f"])}, st, time.perf_counter() - ts
+                "f": float(sol["f"]),
+                "lbg": np.asarray(lbg, dtype=float).copy(), "ubg": np.asarray(ubg, dtype=float).copy()}, st, time.perf_counter() - ts
 
     def baselines(self, dae, profile) -> tuple[dict, dict]:
         """No suit and standard valve on ``profile``: (summaries, simulations)."""

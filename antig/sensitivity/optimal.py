@@ -34,7 +34,7 @@ import casadi as ca
 import numpy as np
 
 from ..ocp.solve import OptimizationProblem, load_optimization_problem
-from ..ocp.transcription import U_SCALE_KPA, build_transcription
+from ..ocp.transcription import U_SCALE_KPA
 from .kkt import KKTSensitivity, ParametricNLPFunctions, nlp_sensitivity
 from .model import ParametricModel, parametric_model
 from .params import SensitivityError
@@ -126,15 +126,11 @@ def _setup(problem, params, intervals, verbose):
     names, where = sensitivity_parameters(op, params)
     pm = parametric_model(op.problem.model, names, where)
     op = OptimizationProblem(op.problem, replace(op.settings, tol=min(op.settings.tol, SENSITIVITY_TOL)))
-    from ..ocp.solve import ProtectionOCP  # the parametric NLP of the ocp branch
+    from ..ocp.solve import ProtectionOCP
 
-    ocp = ProtectionOCP(op, verbose=verbose)
     # solve on the DAE whose parameters include theta and the autoregulation references
     # (ProtectionOCP's own DAE keeps the references constant)
-    st = op.settings
-    ocp.dae = pm.dae
-    ocp.transcription = build_transcription(pm.dae, op.problem.profile, st, ocp.t0, ocp.t_end)
-    ocp._solvers, ocp._elastic = {}, None
+    ocp = ProtectionOCP(op, verbose=verbose, dae=pm.dae)
     return op, pm, ocp
 
 
@@ -193,7 +189,8 @@ def optimal_sensitivity(problem, params=None, intervals: int | None = None, verb
     sol = res.nlp_solution
     P = np.asarray(sol["p"], dtype=float)
     active = tr.active_mask()
-    lbg, ubg = tr.signal_bounds(st.min_mmHg + res.solver.get("backoff_mmHg", 0.0), active)
+    # the bounds of the final solve (they hold the local back-off)
+    lbg, ubg = np.asarray(sol["lbg"], dtype=float), np.asarray(sol["ubg"], dtype=float)
     D = _directions(tr, pm)
     t0 = time.perf_counter()
     funcs = ParametricNLPFunctions(tr.nlp)

@@ -1,0 +1,99 @@
+"""Post-optimal sensitivities of optimal schedules against warm-started re-solves.
+
+Coarse grids (the derivative of the discretised optimum is what is checked, on any grid)
+keep these affordable; they are still slow (IPOPT at tolerance 1e-10, six re-solves per
+problem), hence the marker. The step is 3e-4 relative, cut to a quarter of the predicted
+active-set step when that is shorter: near an active-set change the schedule bends
+sharply and the O(h^2) truncation of a 1e-3 step reached 6e-4 on ror-7g (arterial A,
+active set held over 6 %), at 3e-4 it is ~5e-5 while the re-solve noise (IPOPT tolerance
+1e-10 over a 3e-4 step) stays ~1e-6: agreement 1e-3 asked where the active set holds.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from antig.cli import main
+from antig.sensitivity.optimal import check_by_resolves, optimal_sensitivity
+
+pytestmark = pytest.mark.slow
+
+
+def _check_agreement(sens, check):
+    for j, name in enumerate(sens.names):
+        c = check[name]
+        assert sens.kkt.valid[j], (name, sens.kkt.reasons[j])
+        assert all(s == "Solve_Succeeded" for s in c["statuses"]), name
+        assert c["rel_err_dJ"] < 1e-3, (name, c)
+        assert c["rel_err_dJ_envelope"] < 1e-3, (name, c)
+        assert c["rel_err_du"] < 1e-3, (name, c)
+        # the chain rule and the envelope theorem agree far better than the FD check
+        assert sens.dJ[j] == pytest.approx(sens.dJ_envelope[j], rel=1e-5)
+    d = sens.kkt.diagnostics
+    assert d["licq"] and d["sosc"]
+
+
+@pytest.fixture(scope="module")
+def ror():
+    sens = optimal_sensitivity("ror-7g", params="walls.arteries.A,walls.veins.B", intervals=20,
+                               fixed_schedule_margin=True)
+    return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
+
+
+def test_ror_7g_post_optimal_matches_resolves(ror):
+    _check_agreement(*ror)
+
+
+def test_ror_7g_fixed_schedule_margin_matches_resimulation(ror):
+    """d(min margin)/dp of the nominal schedule flown with the parameter changed."""
+    from antig.simulate import simulate
+
+    sens, _ = ror
+    pm, st = sens.context["pm"], sens.context["settings"]
+    prob = sens.context["problem"].problem
+    j = sens.names.index("walls.veins.B")
+    h = 1e-3 * sens.theta[j]
+    vals = []
+    for sgn in (1, -1):
+        th = sens.theta.copy()
+        th[j] += sgn * h
+        pv, x0, _ = pm.at(th)
+        r = simulate(pm.dae, prob.profile, suit=sens.result.schedule, t_end=sens.context["ocp"].t_end,
+                     dt=0.01, p=pv, x0=x0, rtol=1e-10, atol=1e-10)
+        y = r[st.signal][r.t >= st.from_s - 1e-12]
+        vals.append(y.min())
+    fd = (vals[0] - vals[1]) / (2 * h)
+    assert sens.d_margin_fixed[j] == pytest.approx(fd, rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def three():
+    sens = optimal_sensitivity("gor-9g-bladders", params="walls.veins.A,walls.arteries.B", intervals=20,
+                               fixed_schedule_margin=False)
+    return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
+
+
+def test_three_bladders_post_optimal_matches_resolves(three):
+    sens, check = three
+    assert set(sens.du) == {"abdomen", "thigh", "calf"}
+    _check_agreement(sens, check)
+
+
+def test_cli_sensitivity_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "s"
+    code = main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "12", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    rec = json.loads((out / "sensitivity.json").read_text())
+    p = rec["parameters"]["walls.veins.B"]
+    assert p["unit"] == "mmHg" and p["dJ_dp"] is not None
+    assert p["normalised_dJ_dp"] == pytest.approx(p["value"] / rec["objective_kPa2_s"] * p["dJ_dp_envelope"])
+    head = (out / "schedule_sensitivity.csv").read_text().splitlines()[0].split(",")
+    assert head == ["t_s", "d_suit_abdomen_kPa_d_walls.veins.B", "d_suit_thigh_kPa_d_walls.veins.B",
+                    "d_suit_calf_kPa_d_walls.veins.B"]
+    assert (out / "sensitivity.png").stat().st_size > 1000
+    # no clobbering without --force
+    assert main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "12", "--out", str(out)]) == 2
+    assert np.isfinite(rec["timing"]["ratio_kkt_to_solve"])
