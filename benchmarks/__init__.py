@@ -8,6 +8,7 @@ prints a table and records its raw numbers in ``benchmarks/results/latest.json``
 #: benchmark name -> module (inside this package)
 BENCHMARKS = {
     "simulate": "benchmarks.simulate",
+    "sensitivity": "benchmarks.sensitivity",
 }
 
 __all__ = ["BENCHMARKS"]

@@ -256,3 +256,31 @@ def test_summary_sensitivities_match_resimulations(pm, sim_sens):
         cm = crossing_sensitivity(Sm.t, Sm.outputs["p_eye"], Sm.d_outputs["p_eye"], crit, gz=Sm.gz)
         fd_g = (cp["g"] - cm["g"]) / (2 * h)
         assert c["dg"][j] == pytest.approx(fd_g, rel=1e-3, abs=1e-9), pm.names[j]
+
+
+def _problem_with(tmp_path, section: str):
+    from antig.problem import problem_path
+
+    src = problem_path("ror-7g").read_text()
+    p = tmp_path / "with-sens.toml"
+    p.write_text(src + "\n" + section + "\n")
+    return p
+
+
+def test_parameters_from_the_problem_file(tmp_path, spec):
+    from antig.ocp.solve import load_optimization_problem
+    from antig.sensitivity.optimal import sensitivity_parameters
+
+    p = _problem_with(tmp_path, '[sensitivity]\nparameters = ["B", "levels.eye"]')
+    names, where = sensitivity_parameters(load_optimization_problem(p))
+    assert "[sensitivity]" in where
+    assert resolve_parameters(names, spec, where) == [
+        "walls.arteries.B", "walls.veins.B", "walls.ventricle.B", "levels.eye"]
+    # the command line wins
+    assert sensitivity_parameters(load_optimization_problem(p), "A")[0] == "A"
+    bad = _problem_with(tmp_path, '[sensitivity]\nparameters = "B"')
+    with pytest.raises(SensitivityError, match="list of names"):
+        sensitivity_parameters(load_optimization_problem(bad))
+    unknown = _problem_with(tmp_path, '[sensitivity]\nparameters = ["walls.aorta.B"]')
+    code = main(["sensitivity", str(unknown), "--out", str(tmp_path / "o")])
+    assert code == 2
