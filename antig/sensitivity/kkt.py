@@ -294,8 +294,9 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
         K_lu, singular = None, str(exc)
     t_fact = time.perf_counter() - t0
 
-    L_wp, g_p = ev["L_wp"].toarray() if n_p else np.zeros((n, 0)), ev["g_p"].toarray() if n_p else np.zeros((m, 0))
-    LwpD, gpD = L_wp @ D, g_p @ D
+    # sparse (n x n_p) times dense (n_p x k): never densify the parameter Jacobians
+    LwpD = np.asarray(ev["L_wp"] @ D) if n_p else np.zeros((n, k))
+    gpD = np.asarray(ev["g_p"] @ D) if n_p else np.zeros((m, k))
     dwB = dbx[Bi]
     rhs1 = -LwpD[Fi] - (H_FB @ dwB if Bi.size else 0)
     rhs2 = -gpD[ai] - (A_B @ dwB if Bi.size else 0) + dbg[ai]
