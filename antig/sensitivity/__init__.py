@@ -12,11 +12,12 @@
 from .kkt import KKTSensitivity, ParametricNLPFunctions, classify_constraints, nlp_sensitivity
 from .model import ParametricModel, parametric_model
 from .params import SensitivityError, parameter_unit, resolve_parameters, valid_parameter_names
-from .simulation import SimulationSensitivity, crossing_sensitivity, min_sensitivity, simulation_sensitivity
+from .simulation import (SimulationSensitivity, crossing_sensitivity, min_sensitivity, simulation_sensitivity,
+                         tolerance_sensitivity)
 
 __all__ = [
     "KKTSensitivity", "ParametricNLPFunctions", "classify_constraints", "nlp_sensitivity",
     "ParametricModel", "parametric_model", "SensitivityError", "parameter_unit", "resolve_parameters",
     "valid_parameter_names", "SimulationSensitivity", "crossing_sensitivity", "min_sensitivity",
-    "simulation_sensitivity",
+    "simulation_sensitivity", "tolerance_sensitivity",
 ]

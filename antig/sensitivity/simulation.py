@@ -30,7 +30,8 @@ from ..profiles import GProfile
 from ..simulate import input_expressions
 from .model import ParametricModel
 
-__all__ = ["SimulationSensitivity", "simulation_sensitivity", "min_sensitivity", "crossing_sensitivity"]
+__all__ = ["SimulationSensitivity", "simulation_sensitivity", "min_sensitivity", "crossing_sensitivity",
+           "tolerance_sensitivity"]
 
 
 @dataclass
@@ -190,3 +191,25 @@ def crossing_sensitivity(t, y, dy, criterion: float, gz=None, t_from: float | No
         out["g"] = float(gz[i] + s * (gz[i + 1] - gz[i]))
         out["dg"] = gslope * dts
     return out
+
+
+def tolerance_sensitivity(pm: ParametricModel, suit="standard", pressure_breathing: bool = False,
+                          signal: str = "p_eye", criterion_mmHg: float = 21.0, rate_g_per_s: float = 0.1,
+                          peak_g: float = 10.0, dt: float = 0.05) -> dict | None:
+    """Predicted gradual-onset tolerance G and its derivatives with respect to theta.
+
+    The tolerance is the G at which ``signal`` first falls through ``criterion_mmHg``
+    during a gradual-onset run (``rate_g_per_s`` from 1 G to ``peak_g``); see
+    :func:`crossing_sensitivity`.
+
+    Returns
+    -------
+    dict or None
+        ``g`` (G), ``dg`` (k,) G per parameter unit, ``t_s``, ``dt``; None if the signal
+        never falls through the criterion.
+    """
+    from ..profiles import gradual_onset
+
+    prof = gradual_onset(peak_g, rate_g_per_s=rate_g_per_s)
+    S = simulation_sensitivity(pm, prof, suit, pressure_breathing, outputs=(signal,), dt=dt)
+    return crossing_sensitivity(S.t, S.outputs[signal], S.d_outputs[signal], criterion_mmHg, gz=S.gz)
