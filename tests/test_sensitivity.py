@@ -9,7 +9,7 @@ import pytest
 
 from antig.cli import main
 from antig.model import load_model
-from antig.profiles import rapid_onset
+from antig.profiles import gradual_onset, rapid_onset
 from antig.sensitivity import (SensitivityError, crossing_sensitivity, min_sensitivity, nlp_sensitivity,
                                parameter_unit, parametric_model, resolve_parameters, simulation_sensitivity)
 from antig.sensitivity import kkt as kkt_mod
@@ -284,3 +284,24 @@ def test_parameters_from_the_problem_file(tmp_path, spec):
     unknown = _problem_with(tmp_path, '[sensitivity]\nparameters = ["walls.aorta.B"]')
     code = main(["sensitivity", str(unknown), "--out", str(tmp_path / "o")])
     assert code == 2
+
+
+@pytest.mark.slow
+def test_tolerance_g_sensitivity_matches_resimulations(spec):
+    """dG_tol/dB_veins of the no-suit gradual-onset tolerance against re-simulations.
+
+    Step 1e-3 relative as for the outputs; the crossing is interpolated on the same
+    0.05-s grid in all three runs, so the difference measures the same quantity.
+    """
+    from antig.sensitivity import tolerance_sensitivity
+
+    one = parametric_model(spec, "walls.veins.B")
+    c = tolerance_sensitivity(one, suit="none")
+    assert c is not None and 2.0 < c["g"] < 6.0
+    h = 1e-3 * one.theta[0]
+    g = []
+    for sgn in (1, -1):
+        S = simulation_sensitivity(one, gradual_onset(10.0, rate_g_per_s=0.1),
+                                   "none", outputs=("p_eye",), theta=one.theta + sgn * h)
+        g.append(crossing_sensitivity(S.t, S.outputs["p_eye"], S.d_outputs["p_eye"], 21.0, gz=S.gz)["g"])
+    assert c["dg"][0] == pytest.approx((g[0] - g[1]) / (2 * h), rel=1e-3)
