@@ -56,6 +56,8 @@ class OptimizationProblem:
 
     problem: Problem
     settings: OCPSettings
+    #: the [maneuver] section (antig.ocp.maneuver.ManeuverSettings): G(t) is a decision
+    maneuver: object | None = None
 
 
 @dataclass
@@ -77,6 +79,8 @@ class OptimizationResult:
     solver: dict
     violation: dict | None = None
     messages: list[str] = field(default_factory=list)
+    #: maneuver-limit problems: the optimal G profile's summary (antig.ocp.maneuver.maneuver_summary)
+    maneuver: dict | None = None
 
 
 def _fail(path, where, msg):
@@ -124,9 +128,14 @@ def dump_toml(data: dict) -> str:
 
 def simulation_part(path: Path, raw: dict) -> dict:
     """The problem without the optimisation sections, paths made absolute, suit 'none'."""
-    sim = {k: v for k, v in raw.items() if k not in ("constraint", "objective", "solver")}
+    sim = {k: v for k, v in raw.items() if k not in ("constraint", "objective", "solver", "maneuver")}
     sim["suit"] = {k: v for k, v in dict(raw.get("suit", {})).items() if k not in _SUIT_OPT_KEYS}
-    sim["suit"]["schedule"] = "none"
+    sched = sim["suit"].get("schedule")
+    given = "maneuver" in raw and sched != "optimize"  # a maneuver flown with a given suit keeps it
+    if given and isinstance(sched, str) and sched.lower().endswith(".csv") and not Path(sched).is_absolute():
+        sim["suit"]["schedule"] = str((path.parent / sched).resolve())
+    if not given:
+        sim["suit"]["schedule"] = "none"
     model = sim.get("model")
     if isinstance(model, str) and (model.endswith(".toml") or len(Path(model).parts) > 1):
         if not Path(model).is_absolute():
@@ -150,7 +159,14 @@ def load_optimization_problem(path_or_name, intervals: int | None = None) -> Opt
     raw = read_toml(path, ProblemFileError)
     suit = raw.get("suit", {})
     _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing"})
-    if suit.get("schedule") != "optimize":
+    maneuver = None
+    if "maneuver" in raw:
+        from .maneuver import read_maneuver
+
+        maneuver = read_maneuver(path, raw["maneuver"], suit.get("schedule", "none"), raw.get("constraint"))
+        if "objective" in raw:
+            _fail(path, "[objective]", "not used with [maneuver] (its key 'kind' is the objective)")
+    elif suit.get("schedule") != "optimize":
         _fail(path, "[suit] key 'schedule'", f"expected \"optimize\" for antig solve, got {suit.get('schedule')!r}")
     con = raw.get("constraint")
     if con is None:
@@ -220,7 +236,7 @@ def load_optimization_problem(path_or_name, intervals: int | None = None) -> Opt
         os.unlink(tmp)
     prob = replace(prob, file=path, raw=raw)
     st.pressure_breathing = prob.pressure_breathing
-    return OptimizationProblem(prob, st)
+    return OptimizationProblem(prob, st, maneuver)
 
 
 def schedule_from_knots(t: np.ndarray, commands_kPa: dict[str, np.ndarray], source: str = "optimised") -> SuitSchedule:
@@ -269,6 +285,10 @@ def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool =
         load_optimization_problem(path_or_problem, intervals)
     if intervals is not None and op.settings.intervals != intervals:
         op = OptimizationProblem(op.problem, replace(op.settings, intervals=int(intervals)))
+    if op.maneuver is not None:
+        from .maneuver import solve_maneuver
+
+        return solve_maneuver(op, verbose)
     prob, st = op.problem, op.settings
     t_all = time.perf_counter()
     dae = build_dae(prob.model, "beat-averaged")

@@ -1,0 +1,707 @@
+"""Maneuver limits: G(t) as a decision, the most aggressive profile that keeps the margin.
+
+A problem file with a ``[maneuver]`` section asks the question a flight-test planner asks:
+with this suit, what is the most aggressive G profile a pilot can fly while the
+constrained head-level pressure (``[constraint]``) stays above its threshold? Keys (units
+in the names)::
+
+    [maneuver]
+    kind = "time-above"        # "time-above" (with level_g) | "plateau" | "integral"
+    level_g = 3.4              # time-above: maximise the time with G > level_g
+    smooth_g = 0.1             # time-above: width of the smooth step, G
+    hold_from_s = 4.0          # plateau: the held plateau G on [hold_from_s, hold_to_s]
+    hold_to_s = 14.0
+    min_g = 1.0                # bounds on G(t)
+    max_g = 9.0
+    max_onset_g_per_s = 6.0    # rate limits: -max_offset <= dG/dt <= max_onset
+    max_offset_g_per_s = 1.0
+    start_g = 1.0              # G at the start (the body starts at its 1-G rest state)
+    end_g = 1.0                # optional: G at the end of the horizon
+    suit = "given"             # "given": the [suit] schedule (none, standard, a CSV);
+                               # "co-optimise": suit commands are decisions too
+                               # ([suit] schedule = "optimize", with its bounds/rate limits)
+    smoothness = 1e-3          # weight on the mean of (dG/dt)^2 / max_onset^2
+
+The ``[profile]`` is the initial guess (and fixes the horizon start); the horizon ends
+at ``[simulation] t_end_s``.
+
+Transcription (:func:`build_maneuver_transcription`): the Radau degree-3 collocation of
+:mod:`antig.ocp.transcription` with G(t) piecewise linear on the control grid (N + 1
+knot values, decisions), so the rate limits are linear constraints on knot differences
+and hold exactly for the re-simulated profile too (the re-simulated :class:`GProfile` is
+the corner-smoothed interpolant of the knots: a positive-kernel convolution, whose slope
+stays between the neighbouring knot slopes). The inputs that depend on G (the standard
+G-valve, pressure breathing) follow the decision G through
+:func:`antig.simulate.input_expressions`. Objectives (maximised; IPOPT minimises the
+negative, scaled to O(1)):
+
+* ``integral``: the integral of G over the horizon, G s (exact: trapezoid of the knots);
+* ``time-above``: the integral of the logistic step ``sigma((G - level_g)/smooth_g)``, s
+  (Radau quadrature); the EXACT time with G > level_g is measured on the re-simulated
+  profile and reported beside it;
+* ``plateau``: a scalar P with G = P at every knot in [hold_from_s, hold_to_s]; G is free
+  (within bounds and rate limits) outside the window.
+
+Re-simulation and back-off as :func:`antig.ocp.solve.solve_problem`: the optimal G(t)
+(and co-optimised suit) is re-simulated at 0.01 s; when the re-simulated margin falls
+more than 0.5 mmHg short, the threshold is raised by the shortfall and the NLP re-solved
+from the previous optimum (at most 3 times).
+
+This module is the only place that knows about maneuvers; :mod:`antig.ocp.solve` hands
+problems with a ``[maneuver]`` section to :func:`read_maneuver` and
+:func:`solve_maneuver`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from .. import units
+from ..model.dae import CirculationDAE, build_dae
+from ..problem import ProblemFileError
+from ..profiles import GProfile
+from ..simulate import SimulationResult, SuitSchedule, input_expressions, simulate
+from .transcription import CONSTRAINT_SCALE_MMHG, DEGREE, U_SCALE_KPA, OCPSettings, effort_of
+
+__all__ = ["ManeuverSettings", "ManeuverTranscription", "read_maneuver", "build_maneuver_transcription",
+           "solve_maneuver", "maneuver_summary", "KINDS", "SUIT_MODES", "time_above_s"]
+
+KINDS = ("time-above", "plateau", "integral")
+SUIT_MODES = ("given", "co-optimise")
+_KEYS = {"kind", "level_g", "smooth_g", "hold_from_s", "hold_to_s", "min_g", "max_g",
+         "max_onset_g_per_s", "max_offset_g_per_s", "start_g", "end_g", "suit", "smoothness"}
+#: physically sensible G range of the decision (as antig.profiles.G_RANGE)
+_G_LIMITS = (-3.0, 15.0)
+#: corner smoothing of the re-simulated G profile, s (GProfile's default)
+PROFILE_SMOOTH_S = 0.025
+#: weight of the suit effort (relative to u_max^2 T) that makes a co-optimised suit unique
+COOPT_EFFORT_WEIGHT = 1e-3
+
+
+@dataclass(frozen=True)
+class ManeuverSettings:
+    """The ``[maneuver]`` section, validated (see the module notes)."""
+
+    kind: str = "integral"
+    level_g: float | None = None
+    smooth_g: float = 0.1
+    hold_from_s: float | None = None
+    hold_to_s: float | None = None
+    min_g: float = 1.0
+    max_g: float = 9.0
+    max_onset_g_per_s: float = 6.0
+    max_offset_g_per_s: float = 1.0
+    start_g: float = 1.0
+    end_g: float | None = None
+    suit: str = "given"
+    smoothness: float = 1e-3
+
+
+def _fail(path, key, msg):
+    raise ProblemFileError(f"{path}: [maneuver] key {key!r}: {msg}")
+
+
+def _number(path, key, v, lo=-math.inf, hi=math.inf, lo_open=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        _fail(path, key, f"expected a number, got {v!r}")
+    if not (lo < v if lo_open else lo <= v) or not v <= hi:
+        _fail(path, key, f"value {v} out of range {'(' if lo_open else '['}{lo}, {hi}]")
+    return float(v)
+
+
+def read_maneuver(path, table, suit_schedule, constraint: dict) -> ManeuverSettings:
+    """Validate a ``[maneuver]`` table.
+
+    Parameters
+    ----------
+    path : Path
+        The problem file (for messages).
+    table : dict
+        The parsed ``[maneuver]`` section.
+    suit_schedule : str
+        The ``[suit]`` schedule: must be ``"optimize"`` exactly when ``suit =
+        "co-optimise"``.
+    constraint : dict
+        The ``[constraint]`` section (``above_g`` is refused: with G a decision the
+        constraint cannot switch on a G level).
+
+    Returns
+    -------
+    ManeuverSettings
+
+    Raises
+    ------
+    ProblemFileError
+        Naming the file, the section and the key.
+    """
+    if not isinstance(table, dict):
+        raise ProblemFileError(f"{path}: [maneuver]: expected a table")
+    extra = sorted(set(table) - _KEYS)
+    if extra:
+        raise ProblemFileError(f"{path}: [maneuver]: unknown key(s) {', '.join(map(repr, extra))}; "
+                               f"known keys: {', '.join(sorted(_KEYS))}")
+    kind = table.get("kind")
+    if kind not in KINDS:
+        _fail(path, "kind", f"{kind!r} is not one of {', '.join(map(repr, KINDS))}")
+    lo_g, hi_g = _G_LIMITS
+    min_g = _number(path, "min_g", table.get("min_g", 1.0), lo_g, hi_g)
+    max_g = _number(path, "max_g", table.get("max_g", 9.0), lo_g, hi_g)
+    if max_g <= min_g:
+        _fail(path, "max_g", f"{max_g} must exceed min_g = {min_g}")
+    onset = _number(path, "max_onset_g_per_s", table.get("max_onset_g_per_s", 6.0), 0.0, 100.0, lo_open=True)
+    offset = _number(path, "max_offset_g_per_s", table.get("max_offset_g_per_s", 1.0), 0.0, 100.0, lo_open=True)
+    start_g = _number(path, "start_g", table.get("start_g", 1.0), min_g, max_g)
+    end_g = _number(path, "end_g", table["end_g"], min_g, max_g) if "end_g" in table else None
+    smoothness = _number(path, "smoothness", table.get("smoothness", 1e-3), 0.0, 1e3)
+    level_g, smooth_g, hold = None, 0.1, (None, None)
+    if kind == "time-above":
+        if "level_g" not in table:
+            _fail(path, "level_g", "missing (kind 'time-above' maximises the time with G > level_g)")
+        level_g = _number(path, "level_g", table["level_g"], min_g, max_g)
+        smooth_g = _number(path, "smooth_g", table.get("smooth_g", 0.1), 0.0, 5.0, lo_open=True)
+    else:
+        for k in ("level_g", "smooth_g"):
+            if k in table:
+                _fail(path, k, f"only for kind 'time-above' (kind is {kind!r})")
+    if kind == "plateau":
+        for k in ("hold_from_s", "hold_to_s"):
+            if k not in table:
+                _fail(path, k, "missing (kind 'plateau' holds G on [hold_from_s, hold_to_s])")
+        hold = (_number(path, "hold_from_s", table["hold_from_s"], 0.0, 3600.0),
+                _number(path, "hold_to_s", table["hold_to_s"], 0.0, 3600.0))
+        if hold[1] <= hold[0]:
+            _fail(path, "hold_to_s", f"{hold[1]} must exceed hold_from_s = {hold[0]}")
+    else:
+        for k in ("hold_from_s", "hold_to_s"):
+            if k in table:
+                _fail(path, k, f"only for kind 'plateau' (kind is {kind!r})")
+    suit = table.get("suit", "given")
+    if suit not in SUIT_MODES:
+        _fail(path, "suit", f"{suit!r} is not one of {', '.join(map(repr, SUIT_MODES))}")
+    if (suit == "co-optimise") != (suit_schedule == "optimize"):
+        need = '"optimize"' if suit == "co-optimise" else '"none", "standard" or a CSV'
+        _fail(path, "suit", f"{suit!r} needs [suit] schedule = {need}, got {suit_schedule!r}")
+    if isinstance(constraint, dict) and "above_g" in constraint:
+        raise ProblemFileError(f"{path}: [constraint] key 'above_g': not allowed with [maneuver] "
+                               "(G is a decision); use from_s")
+    return ManeuverSettings(kind=kind, level_g=level_g, smooth_g=smooth_g, hold_from_s=hold[0],
+                            hold_to_s=hold[1], min_g=min_g, max_g=max_g, max_onset_g_per_s=onset,
+                            max_offset_g_per_s=offset, start_g=start_g, end_g=end_g, suit=suit,
+                            smoothness=smoothness)
+
+
+class _SymbolicG:
+    """Stands in for a GProfile inside :func:`antig.simulate.input_expressions`: G = a symbol."""
+
+    def __init__(self, gz):
+        self.gz = gz
+
+    def __call__(self, t):
+        return self.gz
+
+
+def time_above_s(t, gz, level_g: float) -> float:
+    """Exact time (s) with G > level_g of a sampled profile (linear between samples).
+
+    Parameters
+    ----------
+    t, gz : array_like
+        Samples.
+    level_g : float
+
+    Returns
+    -------
+    float
+    """
+    t = np.asarray(t, dtype=float)
+    d = np.asarray(gz, dtype=float) - level_g
+    total = 0.0
+    for k in range(t.size - 1):
+        a, b, dt = d[k], d[k + 1], t[k + 1] - t[k]
+        if a > 0 and b > 0:
+            total += dt
+        elif a > 0 or b > 0:  # one crossing: the positive part of the segment
+            total += dt * max(a, b) / abs(b - a)
+    return float(total)
+
+
+@dataclass
+class ManeuverTranscription:
+    """The maneuver NLP and how to read its solution (indices into the decision vector)."""
+
+    N: int
+    h: float
+    t_grid: np.ndarray
+    t_colloc: np.ndarray
+    active: np.ndarray
+    groups: list[list[str]]
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    ix_x: np.ndarray
+    ix_z: np.ndarray
+    ix_g: np.ndarray  # (N+1,) G knots
+    ix_u: np.ndarray | None  # (n_groups, N+1) co-optimised commands (scaled by U_SCALE_KPA)
+    ix_P: int | None  # plateau G
+    x_scale: np.ndarray
+    z_scale: np.ndarray
+    obj_ref: float
+    signal_fun: ca.Function
+    main_fun: ca.Function  # w -> the maximised quantity (G s, s or G)
+    hold_knots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # plateau knots
+    build_s: float = 0.0
+
+    @property
+    def n_w(self) -> int:
+        """Number of decisions."""
+        return int(self.lbx.size)
+
+    def g_knots(self, w) -> np.ndarray:
+        """G at the N + 1 knots."""
+        return np.asarray(w)[self.ix_g].copy()
+
+    def commands_kPa(self, w) -> np.ndarray | None:
+        """Co-optimised commands (n_groups, N+1), kPa; None for a given suit."""
+        return None if self.ix_u is None else np.asarray(w)[self.ix_u] * U_SCALE_KPA
+
+    def initial_guess(self, x_of_t, z_of_t, g_of_t, u_of_t=None) -> np.ndarray:
+        """Decision vector from trajectories (callables of t; u in kPa, per group)."""
+        w = np.zeros(self.n_w)
+        tau = np.concatenate([[0.0], ca.collocation_points(DEGREE, "radau")])
+        for k in range(self.N):
+            for j in range(DEGREE + 1):
+                t = self.t_grid[k] + tau[j] * self.h
+                w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.x_scale
+                if j > 0 and self.ix_z.shape[2]:
+                    w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.z_scale
+        w[self.ix_g] = [g_of_t(t) for t in self.t_grid]
+        if self.ix_u is not None and u_of_t is not None:
+            for i in range(self.N + 1):
+                w[self.ix_u[:, i]] = np.asarray(u_of_t(self.t_grid[i])) / U_SCALE_KPA
+        if self.ix_P is not None:  # the plateau guess: the lowest guess G in the window
+            w[self.ix_P] = float(np.min(w[self.ix_g][self.hold_knots]))
+            w[self.ix_g[self.hold_knots]] = w[self.ix_P]
+        return np.clip(w, self.lbx, self.ubx)
+
+
+def _radau_coefficients(d: int):
+    tau = np.concatenate([[0.0], ca.collocation_points(d, "radau")])
+    C = np.zeros((d + 1, d + 1))
+    D = np.zeros(d + 1)
+    B = np.zeros(d + 1)
+    for r in range(d + 1):
+        coeff = np.poly1d([1.0])
+        for s in range(d + 1):
+            if s != r:
+                coeff *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+        D[r] = coeff(1.0)
+        dcoeff = np.polyder(coeff)
+        for j in range(d + 1):
+            C[r, j] = dcoeff(tau[j])
+        B[r] = np.polyint(coeff)(1.0)
+    return tau, C, D, B
+
+
+def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: ManeuverSettings, suit,
+                                 t0: float, t_end: float) -> ManeuverTranscription:
+    """Collocation NLP with G(t) (and, for ``suit = "co-optimise"``, the suit) as decisions.
+
+    Parameters
+    ----------
+    dae : CirculationDAE
+        Beat-averaged.
+    st : OCPSettings
+        Constraint, suit bounds and rate limits, intervals, tolerances.
+    man : ManeuverSettings
+    suit : {"none", "standard"} or SuitSchedule
+        The given suit (ignored for co-optimisation).
+    t0, t_end : float
+        Horizon, s.
+
+    Returns
+    -------
+    ManeuverTranscription
+    """
+    started = time.perf_counter()
+    if st.signal not in dae.outputs:
+        raise ValueError(f"unknown constraint signal {st.signal!r}")
+    coopt = man.suit == "co-optimise"
+    bladders = list(dae.spec.suit.bladders)
+    if coopt and not bladders:
+        raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
+    groups = ([bladders] if st.bladders == "shared" else [[b] for b in bladders]) if coopt else []
+    ng = len(groups)
+    N, d = int(st.intervals), DEGREE
+    h = (t_end - t0) / N
+    tau, C, D, B = _radau_coefficients(d)
+    nx, nz = dae.x.numel(), dae.z.numel()
+    x_scale = np.asarray(dae.x_nominal, dtype=float).copy()
+    z_scale = np.asarray(dae.z_nominal, dtype=float).copy() if nz else np.zeros(0)
+    t_grid = t0 + h * np.arange(N + 1)
+    t_col = np.array([t_grid[k] + tau[j] * h for k in range(N) for j in range(1, d + 1)])
+    active = np.ones(t_col.size, dtype=bool)
+    if st.from_s is not None:
+        active &= t_col >= st.from_s - 1e-12
+
+    # inputs as a function of (t, G, commands): one place (antig.simulate.input_expressions)
+    gz_s = ca.SX.sym("gz")
+    cmd_s = ca.SX.sym("cmd_kPa", ng)
+    u_expr = input_expressions(dae, _SymbolicG(gz_s), "none" if coopt else suit, st.pressure_breathing)
+    if coopt:
+        u_list = [u_expr[i] for i in range(u_expr.numel())]
+        for i, grp in enumerate(groups):
+            for b in grp:
+                u_list[dae.index("u", f"suit_cmd_{b}")] = units.convert(cmd_s[i], "kPa", "mmHg")
+        u_expr = ca.vertcat(*u_list)
+    u_fun = ca.Function("u_of", [dae.t, gz_s, cmd_s], [u_expr])
+    f = ca.Function("f", [dae.t, dae.x, dae.z, dae.u, dae.p], [dae.ode, dae.alg, dae.outputs[st.signal]])
+
+    nw = 0
+
+    def take(n):
+        nonlocal nw
+        idx = np.arange(nw, nw + n)
+        nw += n
+        return idx
+
+    ix_x = np.zeros((N, d + 1, nx), dtype=int)
+    ix_z = np.zeros((N, d, nz), dtype=int)
+    for k in range(N):
+        for j in range(d + 1):
+            ix_x[k, j] = take(nx)
+        for j in range(d):
+            ix_z[k, j] = take(nz)
+    ix_g = take(N + 1)
+    ix_u = take(ng * (N + 1)).reshape(ng, N + 1) if coopt else None
+    ix_P = int(take(1)[0]) if man.kind == "plateau" else None
+    w_sym = ca.MX.sym("w", nw)
+
+    def W(idx):
+        return w_sym[[int(i) for i in np.atleast_1d(idx)]]
+
+    lbx = np.full(nw, -np.inf)
+    ubx = np.full(nw, np.inf)
+    vol = np.array([n.startswith("V_") for n in dae.x_names])
+    for k in range(N):
+        for j in range(d + 1):
+            lbx[ix_x[k, j][vol]] = 1e-3
+    lbx[ix_x[0, 0]] = ubx[ix_x[0, 0]] = np.asarray(dae.x_rest) / x_scale
+    lbx[ix_g], ubx[ix_g] = man.min_g, man.max_g
+    lbx[ix_g[0]] = ubx[ix_g[0]] = man.start_g
+    if man.end_g is not None:
+        lbx[ix_g[-1]] = ubx[ix_g[-1]] = man.end_g
+    if coopt:
+        lbx[ix_u.ravel()] = 0.0
+        ubx[ix_u.ravel()] = st.max_kPa / U_SCALE_KPA
+    if ix_P is not None:
+        lbx[ix_P], ubx[ix_P] = man.min_g, man.max_g
+
+    # one interval as an SX function, mapped over the N intervals
+    Xs = ca.SX.sym("X", nx, d + 1)
+    Zs = ca.SX.sym("Z", nz, d)
+    ga, gb = ca.SX.sym("ga"), ca.SX.sym("gb")
+    ua, ub = ca.SX.sym("ua", ng), ca.SX.sym("ub", ng)
+    tc = ca.SX.sym("tc", d)
+    Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
+    res, sigs, above, eff = [], [], 0, 0
+    for j in range(1, d + 1):
+        g_j = ga + tau[j] * (gb - ga)
+        u_j = (ua + tau[j] * (ub - ua)) * U_SCALE_KPA
+        zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
+        ode, alg, sig = f(tc[j - 1], Xk[j], zk, u_fun(tc[j - 1], g_j, u_j), dae.p_values)
+        xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
+        res.append((h * ode - xp) / x_scale)
+        if nz:
+            res.append(alg / 10.0)  # mmHg residuals
+        sigs.append(sig)
+        if man.kind == "time-above":
+            above = above + h * B[j] * 0.5 * (1 + ca.tanh((g_j - man.level_g) / (2 * man.smooth_g)))  # logistic
+        if coopt:
+            eff = eff + h * B[j] * sum(len(grp) * u_j[i] ** 2 for i, grp in enumerate(groups)) / len(bladders)
+    x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
+    F_int = ca.Function("interval", [Xs, Zs, ga, gb, ua, ub, tc],
+                        [ca.vertcat(*res), x_end, ca.vertcat(*sigs), above, eff])
+    F_map = F_int.map(N, "serial")
+    Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
+    Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
+    G = W(ix_g)
+    GA, GB = G[:N].T, G[1:].T
+    if coopt:
+        UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
+        UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
+    else:
+        UA = UB = ca.MX(0, N)
+    TC = ca.DM(t_col.reshape(N, d).T)
+    R, XE, SIG, ABOVE, EFF = F_map(Xall, Zall, GA, GB, UA, UB, TC)
+    sig_all = ca.vec(SIG)
+    g = [ca.vec(R)]
+    lbg = [0.0] * R.numel()
+    ubg = [0.0] * R.numel()
+    if N > 1:
+        nxt = ca.horzcat(*[W(ix_x[k + 1, 0]) for k in range(N - 1)])
+        g.append(ca.vec(XE[:, :N - 1] - nxt))
+        lbg += [0.0] * (nx * (N - 1))
+        ubg += [0.0] * (nx * (N - 1))
+    act = np.flatnonzero(active)
+    if act.size:
+        g.append((sig_all[act.tolist()] - st.min_mmHg) / CONSTRAINT_SCALE_MMHG)
+        lbg += [0.0] * act.size
+        ubg += [np.inf] * act.size
+    # G rate limits, linear, scaled by the onset limit
+    dG = G[1:] - G[:N]
+    g.append(dG / (man.max_onset_g_per_s * h))
+    lbg += [-man.max_offset_g_per_s / man.max_onset_g_per_s] * N
+    ubg += [1.0] * N
+    hold_knots = np.zeros(0, dtype=int)
+    if ix_P is not None:
+        hold_knots = np.flatnonzero((t_grid >= man.hold_from_s - 1e-9) & (t_grid <= man.hold_to_s + 1e-9))
+        if hold_knots.size < 2:
+            raise ValueError(f"the plateau window [{man.hold_from_s}, {man.hold_to_s}] s holds fewer than 2 "
+                             f"knots of the {h:.3g}-s control grid: use more intervals")
+        g.append(G[hold_knots.tolist()] - w_sym[ix_P])
+        lbg += [0.0] * hold_knots.size
+        ubg += [0.0] * hold_knots.size
+    T = t_end - t0
+    if coopt:
+        du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(ng) for k in range(N)]) * U_SCALE_KPA
+        rmax = st.rate_limit_kPa_per_s * h
+        g.append(du / (rmax if rmax > 0 else 1.0))
+        lbg += [-1.0] * du.numel()
+        ubg += [1.0] * du.numel()
+    # objective: the maximised quantity, negated and scaled to O(1)
+    if man.kind == "integral":
+        main = h * (ca.sum1(G) - 0.5 * (G[0] + G[N]))
+        obj_ref = man.max_g * T
+    elif man.kind == "time-above":
+        main = ca.sum2(ABOVE)
+        obj_ref = T
+    else:
+        main = w_sym[ix_P]
+        obj_ref = man.max_g
+    obj = -main / obj_ref + man.smoothness * ca.sumsqr(dG / (man.max_onset_g_per_s * h)) / N
+    if coopt:
+        obj = obj + COOPT_EFFORT_WEIGHT * ca.sum2(EFF) / (st.max_kPa ** 2 * T)
+    nlp = {"x": w_sym, "f": obj, "g": ca.vertcat(*g)}
+    tr = ManeuverTranscription(
+        N=N, h=h, t_grid=t_grid, t_colloc=t_col, active=active, groups=groups, nlp=nlp, lbx=lbx, ubx=ubx,
+        lbg=np.array(lbg), ubg=np.array(ubg), ix_x=ix_x, ix_z=ix_z, ix_g=ix_g, ix_u=ix_u, ix_P=ix_P,
+        x_scale=x_scale, z_scale=z_scale, obj_ref=obj_ref,
+        signal_fun=ca.Function("signal", [w_sym], [sig_all]), main_fun=ca.Function("main", [w_sym], [main]),
+        hold_knots=hold_knots,
+    )
+    tr.build_s = time.perf_counter() - started
+    return tr
+
+
+def _ipopt(nlp: dict, st: OCPSettings, verbose: bool) -> ca.Function:
+    opts = {
+        "ipopt.linear_solver": "mumps",
+        "ipopt.hessian_approximation": "exact",
+        "ipopt.tol": st.tol,
+        "ipopt.max_iter": int(st.max_iter),
+        "ipopt.print_level": 5 if verbose else 0,
+        "ipopt.sb": "yes",
+        "ipopt.mu_strategy": "adaptive",
+        "ipopt.perturb_always_cd": "yes",  # as antig.ocp.transcription.make_solver
+        "print_time": False,
+    }
+    return ca.nlpsol("maneuver", "ipopt", nlp, opts)
+
+
+def optimal_profile(t_knots, g_knots, label: str = "optimised maneuver") -> GProfile:
+    """The re-simulated G profile: the knots, corners smoothed by :data:`PROFILE_SMOOTH_S`.
+
+    Parameters
+    ----------
+    t_knots, g_knots : array_like
+
+    Returns
+    -------
+    GProfile
+    """
+    return GProfile(t_knots, g_knots, smooth_s=PROFILE_SMOOTH_S, label=label)
+
+
+def maneuver_summary(man: ManeuverSettings, profile: GProfile, t_end: float, objective: float) -> dict:
+    """What ``result.json`` reports of the optimal G profile (from the re-simulated profile).
+
+    Parameters
+    ----------
+    man : ManeuverSettings
+    profile : GProfile
+        The optimal profile (as re-simulated).
+    t_end : float
+        End of the horizon, s.
+    objective : float
+        The NLP's maximised quantity (G s, s or G).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``objective`` and its unit, ``peak_g``, ``max_onset_g_per_s`` (the largest
+        dG/dt of the re-simulated profile, sampled at 1 ms), ``max_offset_g_per_s``,
+        ``integral_g_s``, ``time_above_s`` (exact, at ``level_g``; None without a level),
+        ``plateau_g``, the limits, and the knots.
+    """
+    t0 = float(profile.knots[0][0])
+    t = np.arange(t0, t_end + 5e-4, 1e-3)
+    g = np.asarray(profile(t), dtype=float)
+    rate = np.asarray(profile.rate(t), dtype=float)
+    t_k, g_k = profile.knots
+    out = {
+        "kind": man.kind,
+        "objective": float(objective),
+        "objective_unit": {"integral": "G s", "time-above": "s", "plateau": "G"}[man.kind],
+        "suit": man.suit,
+        "peak_g": float(g.max()),
+        "max_onset_g_per_s": float(max(rate.max(), 0.0)),
+        "max_offset_g_per_s": float(max(-rate.min(), 0.0)),
+        "onset_limit_g_per_s": man.max_onset_g_per_s,
+        "offset_limit_g_per_s": man.max_offset_g_per_s,
+        "integral_g_s": float(np.trapezoid(g, t)),
+        "level_g": man.level_g,
+        "time_above_s": time_above_s(t, g, man.level_g) if man.level_g is not None else None,
+        "plateau_g": float(objective) if man.kind == "plateau" else None,
+        "hold_from_s": man.hold_from_s,
+        "hold_to_s": man.hold_to_s,
+        "t_knots_s": [float(v) for v in t_k],
+        "g_knots": [float(v) for v in g_k],
+    }
+    return out
+
+
+def solve_maneuver(op, verbose: bool = False):
+    """Solve a maneuver-limit problem; the result is an :class:`antig.ocp.solve.OptimizationResult`.
+
+    ``result.problem.problem.profile`` is the optimal G profile (the one re-simulated),
+    ``result.maneuver`` the summary of :func:`maneuver_summary`, ``objective`` the maximised
+    quantity, and the baselines are the optimal G profile flown with no suit and with the
+    standard valve.
+
+    Parameters
+    ----------
+    op : antig.ocp.solve.OptimizationProblem
+        With ``op.maneuver`` set.
+    verbose : bool
+
+    Returns
+    -------
+    antig.ocp.solve.OptimizationResult
+    """
+    from .solve import (_INFEASIBLE, _OK, MARGIN_TOL_MMHG, RESIM_DT_S, OptimizationProblem,
+                        OptimizationResult, _commands_from_inputs, margin, schedule_from_knots)
+
+    say = print if verbose else (lambda *a, **k: None)
+    prob, st, man = op.problem, op.settings, op.maneuver
+    t_all = time.perf_counter()
+    dae = build_dae(prob.model, "beat-averaged")
+    t0, t_end = float(prob.profile.knots[0][0]), float(prob.t_end_s)
+    coopt = man.suit == "co-optimise"
+    given = "standard" if coopt else prob.suit  # initial guess: the guess profile, given suit (or the valve)
+    say(f"antig solve: {prob.name}: maneuver {man.kind}, suit {man.suit}, {st.signal} >= {st.min_mmHg} mmHg, "
+        f"{st.intervals} intervals, t {t0}-{t_end} s")
+    guess = simulate(dae, prob.profile, suit=given, pressure_breathing=prob.pressure_breathing,
+                     t_end=t_end, dt=RESIM_DT_S)
+
+    def interp(arr):
+        return lambda t: np.array([np.interp(t, guess.t, arr[:, i]) for i in range(arr.shape[1])])
+
+    tb = time.perf_counter()
+    tr = build_maneuver_transcription(dae, st, man, prob.suit, t0, t_end)
+    S = _ipopt(tr.nlp, st, verbose)
+    build_s = time.perf_counter() - tb
+    u_guess = None
+    if coopt:
+        c_std = _commands_from_inputs(dae, prob.profile, "standard", prob.pressure_breathing, guess.t)
+        bl = list(dae.spec.suit.bladders)
+
+        def u_guess(t):
+            return [min(np.interp(t, guess.t, c_std[bl.index(grp[0])]), st.max_kPa) for grp in tr.groups]
+    w0 = tr.initial_guess(interp(guess.x), interp(guess.z), lambda t: float(prob.profile(t)), u_guess)
+    say(f"  NLP: {tr.n_w} variables, {tr.lbg.size} constraints, built in {build_s:.2f} s; solving...")
+    ts = time.perf_counter()
+    sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    stats = S.stats()
+    rstat = stats.get("return_status", "?")
+    solver = {"name": "ipopt", "return_status": rstat, "success": bool(stats.get("success", False)),
+              "iterations": int(stats.get("iter_count", -1)), "build_s": build_s,
+              "intervals": st.intervals, "variables": tr.n_w, "constraints": int(tr.lbg.size)}
+    say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {time.perf_counter() - ts:.1f} s")
+    w = np.array(sol["x"]).ravel()
+
+    def realise(wv):
+        prof = optimal_profile(tr.t_grid, tr.g_knots(wv))
+        if coopt:
+            U = tr.commands_kPa(wv)
+            cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(tr.groups) for b in grp}
+            sched = schedule_from_knots(tr.t_grid, cmds)
+            suit_used = sched
+        else:
+            suit_used = prob.suit
+        r = simulate(dae, prof, suit=suit_used, pressure_breathing=prob.pressure_breathing,
+                     t_end=t_end, dt=RESIM_DT_S)
+        if not coopt:  # the given suit's commands, sampled on the re-simulation grid
+            c = _commands_from_inputs(dae, prof, prob.suit, prob.pressure_breathing, r.t)
+            cmds = {b: c[i] for i, b in enumerate(dae.spec.suit.bladders)}
+            sched = prob.suit if isinstance(prob.suit, SuitSchedule) else schedule_from_knots(r.t, cmds, str(prob.suit))
+        return prof, cmds, sched, r
+
+    status = "optimal" if rstat in _OK else ("infeasible" if rstat in _INFEASIBLE else "solver-failure")
+    prof, cmds, sched, resim = realise(w)
+    m, tm = margin(resim, st)
+    say(f"  re-simulated: min margin {m:.2f} mmHg at {tm:.2f} s")
+    backoff = 0.0
+    for _ in range(3):
+        if status != "optimal" or m >= -MARGIN_TOL_MMHG:
+            break
+        backoff += -m + 0.1
+        trb = build_maneuver_transcription(dae, replace(st, min_mmHg=st.min_mmHg + backoff), man, prob.suit, t0, t_end)
+        Sb = _ipopt(trb.nlp, st, verbose)
+        solb = Sb(x0=w, lbx=trb.lbx, ubx=trb.ubx, lbg=trb.lbg, ubg=trb.ubg)
+        stb = Sb.stats()
+        solver["iterations"] += int(stb.get("iter_count", 0))
+        solver["return_status"] = stb.get("return_status", "?")
+        if stb.get("return_status") not in _OK:
+            break
+        tr, w = trb, np.array(solb["x"]).ravel()
+        prof, cmds, sched, resim = realise(w)
+        m, tm = margin(resim, st)
+        say(f"  back-off {backoff:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
+    solver["backoff_mmHg"] = backoff
+    solver["solve_s"] = time.perf_counter() - ts
+    objective = float(tr.main_fun(w))
+    summary = maneuver_summary(man, prof, t_end, objective)
+    # baselines: the optimal maneuver flown with no suit and with the standard valve
+    base_res, baselines = {}, {}
+    for name in ("none", "standard"):
+        r = simulate(dae, prof, suit=name, pressure_breathing=prob.pressure_breathing, t_end=t_end, dt=RESIM_DT_S)
+        c = _commands_from_inputs(dae, prof, name, prob.pressure_breathing, r.t)
+        mb, tmb = margin(r, st)
+        base_res[name] = r
+        baselines[name] = {"objective": objective, "effort_kPa2_s": effort_of(r.t, c),
+                           "min_margin_mmHg": mb, "t_min_margin_s": tmb}
+    solver["total_s"] = time.perf_counter() - t_all
+    t_r = resim.t
+    t_c = tr.t_grid if coopt else t_r
+    eff = effort_of(t_r, np.vstack([np.interp(t_r, t_c, cmds[b]) for b in dae.spec.suit.bladders]))
+    solved = OptimizationProblem(replace(prob, profile=prof), st, man)
+    say(f"  {man.kind}: {objective:.4g} {summary['objective_unit']}; peak {summary['peak_g']:.2f} G, "
+        f"max onset {summary['max_onset_g_per_s']:.2f} G/s")
+    return OptimizationResult(
+        status=status, problem=solved, t_knots=t_c, commands_kPa=cmds, schedule=sched, resim=resim,
+        objective=objective, effort_kPa2_s=eff, min_margin_mmHg=m, t_min_margin_s=tm,
+        baselines=baselines, baseline_results=base_res, solver=solver, violation=None,
+        maneuver=summary,
+    )
+
+
+def settings_dict(man: ManeuverSettings) -> dict:
+    """The settings as a plain dict (for reports)."""
+    return asdict(man)
