@@ -114,6 +114,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
           f"{res.baselines['standard']['effort_kPa2_s']:.1f}, none 0); re-simulated min margin "
           f"{res.min_margin_mmHg:.2f} mmHg at {res.t_min_margin_s:.2f} s (standard "
           f"{res.baselines['standard']['min_margin_mmHg']:.2f}, none {res.baselines['none']['min_margin_mmHg']:.2f})")
+    if res.maneuver:
+        mv = res.maneuver
+        above = "" if mv["time_above_s"] is None else f", {mv['time_above_s']:.2f} s above {mv['level_g']:g} G"
+        print(f"  maneuver {mv['kind']}: {mv['objective']:.4g} {mv['objective_unit']}; peak {mv['peak_g']:.2f} G, "
+              f"max onset {mv['max_onset_g_per_s']:.2f} G/s (limit {mv['onset_limit_g_per_s']:g}){above}")
     if res.violation:
         print(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
               f"{res.violation['t_max_violation_s']:.2f} s")

@@ -6,7 +6,8 @@ suit_kPa: the optimal command against G during the onset, an APPROXIMATION: the 
 is a function of time, sampled where G(t) first reaches each G of the grid, so it carries
 the anticipation and lags of the optimum, not a G-valve law), ``simulate.toml`` (the
 simulation part of the problem with the schedule, for ``antig simulate``) and
-``solution.png``.
+``solution.png``; for a maneuver-limit problem also ``profile.csv`` (t_s, gz: the knots of
+the optimal G profile), and ``simulate.toml`` flies that profile with the given suit.
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ def write_result(res: OptimizationResult, out_dir) -> dict[str, Path]:
         "baselines": res.baselines,
         "violation": res.violation,
         "solver": res.solver,
+        "maneuver": res.maneuver,
         "notes": "effort = bladder mean of integral u^2 dt (kPa^2 s) on the 0.01-s re-simulation grid; "
                  "margins from re-simulation; valve_table.csv is an approximation (see antig/ocp/export.py)",
     }
@@ -94,6 +96,14 @@ def write_result(res: OptimizationResult, out_dir) -> dict[str, Path]:
     files["result"] = rj
     sim = simulation_part(prob.file, prob.raw)
     sim["suit"]["schedule"] = "schedule.csv"
+    if res.maneuver is not None:  # the optimal G profile (and a given suit, exactly)
+        sim["profile"] = {"kind": "points", "t_s": res.maneuver["t_knots_s"], "gz": res.maneuver["g_knots"],
+                          "smooth_s": res.maneuver["profile_smooth_s"]}
+        if res.problem.maneuver.suit == "given":
+            sim["suit"]["schedule"] = simulation_part(prob.file, prob.raw)["suit"]["schedule"]
+        prof_csv = out / "profile.csv"
+        _atomic_csv(prof_csv, ["t_s", "gz"], np.column_stack([res.maneuver["t_knots_s"], res.maneuver["g_knots"]]))
+        files["profile"] = prof_csv
     sim.setdefault("simulation", {})
     sim["simulation"] = {**sim["simulation"], "t_end_s": float(prob.t_end_s), "dt_s": 0.01}
     sim["name"] = f"{prob.name}-solution"

@@ -571,6 +571,7 @@ def maneuver_summary(man: ManeuverSettings, profile: GProfile, t_end: float, obj
         "plateau_g": float(objective) if man.kind == "plateau" else None,
         "hold_from_s": man.hold_from_s,
         "hold_to_s": man.hold_to_s,
+        "profile_smooth_s": profile.smooth_s,
         "t_knots_s": [float(v) for v in t_k],
         "g_knots": [float(v) for v in g_k],
     }

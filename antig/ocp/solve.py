@@ -132,10 +132,9 @@ def simulation_part(path: Path, raw: dict) -> dict:
     sim["suit"] = {k: v for k, v in dict(raw.get("suit", {})).items() if k not in _SUIT_OPT_KEYS}
     sched = sim["suit"].get("schedule")
     given = "maneuver" in raw and sched != "optimize"  # a maneuver flown with a given suit keeps it
+    sim["suit"]["schedule"] = (sched or "none") if given else "none"
     if given and isinstance(sched, str) and sched.lower().endswith(".csv") and not Path(sched).is_absolute():
         sim["suit"]["schedule"] = str((path.parent / sched).resolve())
-    if not given:
-        sim["suit"]["schedule"] = "none"
     model = sim.get("model")
     if isinstance(model, str) and (model.endswith(".toml") or len(Path(model).parts) > 1):
         if not Path(model).is_absolute():

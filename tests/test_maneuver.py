@@ -1,0 +1,211 @@
+"""Maneuver limits ([maneuver]): schema, G-as-decision transcription, the shipped problems."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from antig.cli import main
+from antig.ocp.maneuver import ManeuverSettings, time_above_s
+from antig.ocp.solve import load_optimization_problem, margin, solve_problem
+from antig.problem import ProblemFileError
+from antig.profiles import rapid_onset
+from antig.simulate import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+ONSET = ROOT / "problems" / "max-onset.toml"
+PLATEAU = ROOT / "problems" / "max-plateau.toml"
+
+
+# ------------------------------------------------------------------------- schema
+def test_shipped_problems_load():
+    on = load_optimization_problem(ONSET)
+    assert isinstance(on.maneuver, ManeuverSettings)
+    assert on.maneuver.kind == "time-above" and on.maneuver.suit == "given"
+    assert on.problem.suit == "standard"
+    pl = load_optimization_problem(PLATEAU)
+    assert pl.maneuver.kind == "plateau" and pl.maneuver.hold_to_s > pl.maneuver.hold_from_s
+
+
+def _edit(text, section, old, new):
+    """Replace ``old`` (a whole line) inside ``[section]`` (or add ``new`` when old is None)."""
+    head = f"[{section}]\n"
+    assert head in text
+    if old is None:
+        return text.replace(head, head + new + "\n")
+    i = text.index(head)
+    j = text.index(old, i)
+    return text[:j] + new + text[j + len(old):]
+
+
+BAD = [
+    # (file, section, old line, new line, words the message must contain)
+    (ONSET, "maneuver", None, "bogus_g = 1.0", ["[maneuver]", "bogus_g"]),
+    (ONSET, "maneuver", 'kind = "time-above"', 'kind = "fastest"', ["[maneuver]", "'kind'", "fastest"]),
+    (ONSET, "maneuver", "max_onset_g_per_s = 6.0", "max_onset_g_per_s = -1.0", ["'max_onset_g_per_s'", "-1.0"]),
+    (ONSET, "maneuver", "level_g = 3.4", 'level_g = "3.4"', ["'level_g'", "expected a number"]),
+    (ONSET, "maneuver", "level_g = 3.4", "", ["'level_g'", "missing"]),
+    (ONSET, "maneuver", "max_g = 3.5", "max_g = 0.5", ["'max_g'"]),
+    (ONSET, "maneuver", 'suit = "given"', 'suit = "co-optimise"', ["'suit'", "optimize"]),
+    (ONSET, "maneuver", 'suit = "given"', 'suit = "sometimes"', ["'suit'", "sometimes"]),
+    (ONSET, "constraint", "from_s = 0.0", "above_g = 2.0", ["'above_g'"]),
+    (PLATEAU, "maneuver", "hold_to_s = 24.0", "hold_to_s = 2.0", ["'hold_to_s'"]),
+    (PLATEAU, "maneuver", None, "level_g = 3.0", ["'level_g'", "time-above"]),
+    (PLATEAU, "maneuver", "max_offset_g_per_s = 1.0", "max_offset_g_per_s = 0", ["'max_offset_g_per_s'"]),
+]
+
+
+@pytest.mark.parametrize("src,section,old,new,words", BAD, ids=[f"{b[0].stem}-{b[3] or b[2]}" for b in BAD])
+def test_bad_maneuver_sections(tmp_path, capsys, src, section, old, new, words):
+    p = tmp_path / "bad.toml"
+    p.write_text(_edit(src.read_text(), section, old, new))
+    with pytest.raises(ProblemFileError) as exc:
+        load_optimization_problem(p)
+    msg = str(exc.value)
+    assert str(p) in msg and "\n" not in msg
+    for w in words:
+        assert w in msg
+    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and words[0] in err
+
+
+def test_objective_section_refused(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(ONSET.read_text() + '\n[objective]\nkind = "effort"\n')
+    with pytest.raises(ProblemFileError, match=r"\[objective\]"):
+        load_optimization_problem(p)
+
+
+def test_time_above_closed_form():
+    # trapezoid 1 -> 5 G in 2 s, 3 s at 5 G, back to 1 G in 4 s: above 3 G for
+    # 1 s (second half of the onset) + 3 s + 2 s (first half of the offset) = 6 s
+    t = np.array([0.0, 2.0, 5.0, 9.0])
+    g = np.array([1.0, 5.0, 5.0, 1.0])
+    assert time_above_s(t, g, 3.0) == pytest.approx(6.0, abs=1e-12)
+    tf = np.linspace(0, 9, 9001)
+    assert time_above_s(tf, np.interp(tf, t, g), 3.0) == pytest.approx(6.0, abs=1e-9)
+    assert time_above_s(t, g, 6.0) == 0.0
+
+
+# ------------------------------------------- toy maneuver with a closed-form optimum
+TOY = """
+schema = "antig-problem/1"
+name = "toy-integral"
+model = "reference-adult"
+[profile]
+kind = "plateau"
+g = 1.0
+duration_s = 4.0
+[suit]
+schedule = "standard"
+[maneuver]
+kind = "integral"
+min_g = 1.0
+max_g = 3.0
+max_onset_g_per_s = 1.0
+max_offset_g_per_s = 1.0
+smoothness = 0.0
+[constraint]
+signal = "p_eye"
+min_mmHg = -500.0
+[solver]
+intervals = 8
+[simulation]
+t_end_s = 4.0
+"""
+
+
+def test_toy_integral_closed_form(tmp_path):
+    # with a constraint that never binds, the most G over 4 s from 1 G at <= 1 G/s with
+    # G <= 3 is the ramp 1 + t to 3 G at 2 s, then 3 G: integral 4 + 6 = 10 G s. The
+    # trapezoid of piecewise-linear knots is exact, and the grid (h = 0.5 s) holds the
+    # corner at 2 s, so the NLP must reach it to IPOPT's tolerance (1e-6 relative).
+    p = tmp_path / "toy.toml"
+    p.write_text(TOY)
+    res = solve_problem(p)
+    assert res.status == "optimal"
+    assert res.objective == pytest.approx(10.0, rel=1e-5)
+    knots = np.array(res.maneuver["g_knots"])
+    t = np.array(res.maneuver["t_knots_s"])
+    assert np.allclose(knots, np.minimum(1.0 + t, 3.0), atol=1e-5)
+    # the re-simulated profile is the optimal one, and respects the onset limit
+    assert np.allclose(res.resim["gz"], res.problem.problem.profile(res.resim.t), atol=1e-9)
+    assert res.maneuver["max_onset_g_per_s"] <= 1.0 + 1e-6
+
+
+# ------------------------------------------------------ the shipped problems (slow)
+def _onset_rate_respected(res):
+    man = res.problem.maneuver
+    prof = res.problem.problem.profile
+    t = res.resim.t
+    # the re-simulation flew the optimised profile ...
+    assert np.allclose(res.resim["gz"], prof(t), atol=1e-9)
+    assert np.allclose(prof(np.array(res.maneuver["t_knots_s"])), res.maneuver["g_knots"], atol=0.05)
+    # ... whose slope (sampled at 1 ms) stays within the rate limits (1e-6 G/s: rounding
+    # of the linear constraints at IPOPT's tolerance)
+    tf = np.linspace(t[0], t[-1], int((t[-1] - t[0]) / 1e-3) + 1)
+    rate = prof.rate(tf)
+    assert rate.max() <= man.max_onset_g_per_s * (1 + 1e-6)
+    assert -rate.min() <= man.max_offset_g_per_s * (1 + 1e-6)
+    # and the trajectory's own G is bounded as asked (5e-3 G: corner smoothing of 25 ms)
+    assert res.resim["gz"].max() <= man.max_g + 5e-3
+
+
+@pytest.mark.slow
+def test_max_plateau(tmp_path):
+    res = solve_problem(PLATEAU)
+    assert res.status == "optimal"
+    assert res.min_margin_mmHg >= -0.5
+    _onset_rate_respected(res)
+    plateau = res.maneuver["plateau_g"]
+    # independent check: bisection on the plateau G of the rapid-onset family (at the
+    # onset limit, reaching the plateau at hold_from_s) with plain simulations of the
+    # standard valve. That family is admissible, so the optimum cannot be lower; the
+    # optimum found starts its onset at the last moment, so they should agree: within
+    # 0.05 G = the 0.5-mmHg re-simulation tolerance over the ~18 mmHg/G slope of the
+    # margin near the limit (+ the 0.005-G bisection resolution).
+    op = res.problem
+    man, st, prob = op.maneuver, op.settings, op.problem
+    from antig.model.dae import build_dae
+
+    dae = build_dae(prob.model, "beat-averaged")
+
+    def plain_margin(g):
+        pr = rapid_onset(peak_g=g, rate_g_per_s=man.max_onset_g_per_s, hold_s=prob.t_end_s,
+                         lead_s=man.hold_from_s - (g - 1.0) / man.max_onset_g_per_s)
+        return margin(simulate(dae, pr, suit="standard", t_end=prob.t_end_s, dt=0.01), st)[0]
+
+    lo, hi = 1.5, 6.0
+    assert plain_margin(lo) > 0 > plain_margin(hi)
+    while hi - lo > 0.005:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if plain_margin(mid) >= 0 else (lo, mid)
+    assert abs(plateau - lo) < 0.05
+    # and 0.1 G more on the optimal profile's plateau (same onset timing) loses vision
+    assert plain_margin(plateau + 0.1) < -0.5
+
+
+@pytest.mark.slow
+def test_max_onset_cli(tmp_path):
+    out = tmp_path / "onset"
+    assert main(["solve", str(ONSET), "--out", str(out)]) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] == "optimal"
+    mv = result["maneuver"]
+    for key in ("peak_g", "max_onset_g_per_s", "time_above_s", "integral_g_s", "g_knots", "t_knots_s"):
+        assert key in mv
+    assert result["min_margin_mmHg"] >= -0.5
+    assert mv["max_onset_g_per_s"] <= mv["onset_limit_g_per_s"] * (1 + 1e-6)
+    assert mv["peak_g"] <= 3.5 + 5e-3
+    # the exported simulate.toml flies the optimal profile with the standard valve: the
+    # CLI re-simulation gives the solver's margin (0.1 mmHg: same integrator and grid)
+    sim = tmp_path / "sim"
+    assert main(["simulate", str(out / "simulate.toml"), "--out", str(sim)]) == 0
+    import csv
+
+    with (sim / "trajectory.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    p_eye = np.array([float(r["p_eye_mmHg"]) for r in rows])
+    assert abs((p_eye.min() - 21.0) - result["min_margin_mmHg"]) < 0.1
