@@ -51,7 +51,8 @@ BAD = [
     (ONSET, "maneuver", 'suit = "given"', 'suit = "sometimes"', ["'suit'", "sometimes"]),
     (ONSET, "constraint", "from_s = 0.0", "above_g = 2.0", ["'above_g'"]),
     (PLATEAU, "maneuver", "hold_to_s = 24.0", "hold_to_s = 2.0", ["'hold_to_s'"]),
-    (PLATEAU, "maneuver", None, "level_g = 3.0", ["'level_g'", "time-above"]),
+    (PLATEAU, "maneuver", None, "smooth_g = 0.2", ["'smooth_g'", "time-above"]),
+    (PLATEAU, "maneuver", None, "level_g = 30.0", ["'level_g'", "out of range"]),
     (PLATEAU, "maneuver", "max_offset_g_per_s = 1.0", "max_offset_g_per_s = 0", ["'max_offset_g_per_s'"]),
 ]
 

@@ -8,6 +8,7 @@ in the names)::
     [maneuver]
     kind = "time-above"        # "time-above" (with level_g) | "plateau" | "integral"
     level_g = 3.4              # time-above: maximise the time with G > level_g
+                               # (other kinds: optional, the exact time above it is reported)
     smooth_g = 0.1             # time-above: width of the smooth step, G
     hold_from_s = 4.0          # plateau: the held plateau G on [hold_from_s, hold_to_s]
     hold_to_s = 14.0
@@ -159,15 +160,14 @@ def read_maneuver(path, table, suit_schedule, constraint: dict) -> ManeuverSetti
     end_g = _number(path, "end_g", table["end_g"], min_g, max_g) if "end_g" in table else None
     smoothness = _number(path, "smoothness", table.get("smoothness", 1e-3), 0.0, 1e3)
     level_g, smooth_g, hold = None, 0.1, (None, None)
-    if kind == "time-above":
-        if "level_g" not in table:
-            _fail(path, "level_g", "missing (kind 'time-above' maximises the time with G > level_g)")
+    if kind == "time-above" and "level_g" not in table:
+        _fail(path, "level_g", "missing (kind 'time-above' maximises the time with G > level_g)")
+    if "level_g" in table:  # other kinds: only reported (the exact time above it)
         level_g = _number(path, "level_g", table["level_g"], min_g, max_g)
+    if kind == "time-above":
         smooth_g = _number(path, "smooth_g", table.get("smooth_g", 0.1), 0.0, 5.0, lo_open=True)
-    else:
-        for k in ("level_g", "smooth_g"):
-            if k in table:
-                _fail(path, k, f"only for kind 'time-above' (kind is {kind!r})")
+    elif "smooth_g" in table:
+        _fail(path, "smooth_g", f"only for kind 'time-above' (kind is {kind!r})")
     if kind == "plateau":
         for k in ("hold_from_s", "hold_to_s"):
             if k not in table:
