@@ -67,7 +67,8 @@ from ..model.dae import CirculationDAE, build_dae
 from ..problem import ProblemFileError
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, input_expressions, simulate
-from .transcription import CONSTRAINT_SCALE_MMHG, DEGREE, U_SCALE_KPA, OCPSettings, effort_of
+from .transcription import (CONSTRAINT_SCALE_MMHG, DEGREE, U_SCALE_KPA, OCPSettings, effort_of, linear_solver,
+                            radau_matrices)
 
 __all__ = ["ManeuverSettings", "ManeuverTranscription", "read_maneuver", "build_maneuver_transcription",
            "solve_maneuver", "maneuver_summary", "KINDS", "SUIT_MODES", "time_above_s"]
@@ -291,24 +292,6 @@ class ManeuverTranscription:
         return np.clip(w, self.lbx, self.ubx)
 
 
-def _radau_coefficients(d: int):
-    tau = np.concatenate([[0.0], ca.collocation_points(d, "radau")])
-    C = np.zeros((d + 1, d + 1))
-    D = np.zeros(d + 1)
-    B = np.zeros(d + 1)
-    for r in range(d + 1):
-        coeff = np.poly1d([1.0])
-        for s in range(d + 1):
-            if s != r:
-                coeff *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
-        D[r] = coeff(1.0)
-        dcoeff = np.polyder(coeff)
-        for j in range(d + 1):
-            C[r, j] = dcoeff(tau[j])
-        B[r] = np.polyint(coeff)(1.0)
-    return tau, C, D, B
-
-
 def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: ManeuverSettings, suit,
                                  t0: float, t_end: float) -> ManeuverTranscription:
     """Collocation NLP with G(t) (and, for ``suit = "co-optimise"``, the suit) as decisions.
@@ -340,7 +323,7 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
     ng = len(groups)
     N, d = int(st.intervals), DEGREE
     h = (t_end - t0) / N
-    tau, C, D, B = _radau_coefficients(d)
+    tau, C, D, B = radau_matrices(d)
     nx, nz = dae.x.numel(), dae.z.numel()
     x_scale = np.asarray(dae.x_nominal, dtype=float).copy()
     z_scale = np.asarray(dae.z_nominal, dtype=float).copy() if nz else np.zeros(0)
@@ -502,7 +485,7 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
 
 def _ipopt(nlp: dict, st: OCPSettings, verbose: bool) -> ca.Function:
     opts = {
-        "ipopt.linear_solver": "mumps",
+        "ipopt.linear_solver": linear_solver(),
         "ipopt.hessian_approximation": "exact",
         "ipopt.tol": st.tol,
         "ipopt.max_iter": int(st.max_iter),
@@ -631,9 +614,11 @@ def solve_maneuver(op, verbose: bool = False):
     sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
     stats = S.stats()
     rstat = stats.get("return_status", "?")
-    solver = {"name": "ipopt", "return_status": rstat, "success": bool(stats.get("success", False)),
-              "iterations": int(stats.get("iter_count", -1)), "build_s": build_s,
-              "intervals": st.intervals, "variables": tr.n_w, "constraints": int(tr.lbg.size)}
+    solver = {"name": "ipopt", "linear_solver": linear_solver(), "return_status": rstat,
+              "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
+              "build_time_s": build_s, "solve_time_s": None, "intervals": st.intervals,
+              "transcription": "collocation (G knots as decisions, antig.ocp.maneuver)",
+              "n_variables": tr.n_w, "n_constraints": int(tr.lbg.size)}
     say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {time.perf_counter() - ts:.1f} s")
     w = np.array(sol["x"]).ravel()
 
@@ -676,7 +661,7 @@ def solve_maneuver(op, verbose: bool = False):
         m, tm = margin(resim, st)
         say(f"  back-off {backoff:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
     solver["backoff_mmHg"] = backoff
-    solver["solve_s"] = time.perf_counter() - ts
+    solver["solve_time_s"] = time.perf_counter() - ts
     objective = float(tr.main_fun(w))
     summary = maneuver_summary(man, prof, t_end, objective)
     # baselines: the optimal maneuver flown with no suit and with the standard valve
@@ -688,7 +673,7 @@ def solve_maneuver(op, verbose: bool = False):
         base_res[name] = r
         baselines[name] = {"objective": objective, "effort_kPa2_s": effort_of(r.t, c),
                            "min_margin_mmHg": mb, "t_min_margin_s": tmb}
-    solver["total_s"] = time.perf_counter() - t_all
+    solver["total_time_s"] = time.perf_counter() - t_all
     t_r = resim.t
     t_c = tr.t_grid if coopt else t_r
     eff = effort_of(t_r, np.vstack([np.interp(t_r, t_c, cmds[b]) for b in dae.spec.suit.bladders]))
