@@ -22,7 +22,7 @@ PLATEAU = ROOT / "problems" / "max-plateau.toml"
 def test_shipped_problems_load():
     on = load_optimization_problem(ONSET)
     assert isinstance(on.maneuver, ManeuverSettings)
-    assert on.maneuver.kind == "time-above" and on.maneuver.suit == "given"
+    assert on.maneuver.kind == "integral" and on.maneuver.suit == "given" and on.maneuver.level_g == 3.4
     assert on.problem.suit == "standard"
     pl = load_optimization_problem(PLATEAU)
     assert pl.maneuver.kind == "plateau" and pl.maneuver.hold_to_s > pl.maneuver.hold_from_s
@@ -42,10 +42,11 @@ def _edit(text, section, old, new):
 BAD = [
     # (file, section, old line, new line, words the message must contain)
     (ONSET, "maneuver", None, "bogus_g = 1.0", ["[maneuver]", "bogus_g"]),
-    (ONSET, "maneuver", 'kind = "time-above"', 'kind = "fastest"', ["[maneuver]", "'kind'", "fastest"]),
+    (ONSET, "maneuver", 'kind = "integral"', 'kind = "fastest"', ["[maneuver]", "'kind'", "fastest"]),
+    (ONSET, "maneuver", 'kind = "integral"', 'kind = "time-above"\nsmooth_g = 0.0', ["'smooth_g'", "out of range"]),
     (ONSET, "maneuver", "max_onset_g_per_s = 6.0", "max_onset_g_per_s = -1.0", ["'max_onset_g_per_s'", "-1.0"]),
-    (ONSET, "maneuver", "level_g = 3.4", 'level_g = "3.4"', ["'level_g'", "expected a number"]),
-    (ONSET, "maneuver", "level_g = 3.4", "", ["'level_g'", "missing"]),
+    (ONSET, "maneuver", "level_g = 3.4 ", 'level_g = "3.4"', ["'level_g'", "expected a number"]),
+    (ONSET, "maneuver", 'kind = "integral"\nlevel_g = 3.4', 'kind = "time-above"', ["'level_g'", "missing"]),
     (ONSET, "maneuver", "max_g = 3.5", "max_g = 0.5", ["'max_g'"]),
     (ONSET, "maneuver", 'suit = "given"', 'suit = "co-optimise"', ["'suit'", "optimize"]),
     (ONSET, "maneuver", 'suit = "given"', 'suit = "sometimes"', ["'suit'", "sometimes"]),
@@ -123,16 +124,41 @@ def test_toy_integral_closed_form(tmp_path):
     # G <= 3 is the ramp 1 + t to 3 G at 2 s, then 3 G: integral 4 + 6 = 10 G s. The
     # trapezoid of piecewise-linear knots is exact, and the grid (h = 0.5 s) holds the
     # corner at 2 s, so the NLP must reach it to IPOPT's tolerance (1e-6 relative).
+    # Through the CLI (antig solve), reading result.json and profile.csv.
     p = tmp_path / "toy.toml"
     p.write_text(TOY)
+    out = tmp_path / "out"
+    assert main(["solve", str(p), "--out", str(out)]) == 0
+    result = json.loads((out / "result.json").read_text())
+    mv = result["maneuver"]
+    assert result["status"] == "optimal" and mv["kind"] == "integral"
+    assert mv["objective"] == pytest.approx(10.0, rel=1e-5)
+    t, knots = np.array(mv["t_knots_s"]), np.array(mv["g_knots"])
+    assert np.allclose(knots, np.minimum(1.0 + t, 3.0), atol=1e-5)
+    # the integral of the re-simulated (corner-smoothed) profile: the same to 1e-3 G s
+    # (two 25-ms corners)
+    assert mv["integral_g_s"] == pytest.approx(10.0, abs=1e-2)
+    assert mv["max_onset_g_per_s"] <= 1.0 + 1e-6 and mv["peak_g"] <= 3.0 + 1e-3
+    prof = np.loadtxt(out / "profile.csv", delimiter=",", skiprows=1)
+    assert np.allclose(prof[:, 0], t) and np.allclose(prof[:, 1], knots)
+
+
+@pytest.mark.slow
+def test_toy_time_above(tmp_path):
+    # most time above 2 G in 4 s from 1 G at <= 1 G/s: full onset rate, 2 G at 1 s, then
+    # stay above: 3 s. The NLP maximises a logistic step of width 0.02 G, so G rises a
+    # little above 2 G (where the step is ~1) and the exact time above, measured on the
+    # re-simulated profile, is 3 s less the time to climb that little: within 0.1 s
+    # (0.1 G of extra climb at 1 G/s). The guess (the [profile]) ramps at 0.5 G/s.
+    text = (TOY.replace('kind = "integral"', 'kind = "time-above"\nlevel_g = 2.0\nsmooth_g = 0.02')
+            .replace('kind = "plateau"\ng = 1.0\nduration_s = 4.0',
+                     'kind = "rapid-onset"\npeak_g = 3.0\nrate_g_per_s = 0.5\nlead_s = 0.0\nhold_s = 4.0'))
+    p = tmp_path / "toy.toml"
+    p.write_text(text)
     res = solve_problem(p)
     assert res.status == "optimal"
-    assert res.objective == pytest.approx(10.0, rel=1e-5)
-    knots = np.array(res.maneuver["g_knots"])
-    t = np.array(res.maneuver["t_knots_s"])
-    assert np.allclose(knots, np.minimum(1.0 + t, 3.0), atol=1e-5)
-    # the re-simulated profile is the optimal one, and respects the onset limit
-    assert np.allclose(res.resim["gz"], res.problem.problem.profile(res.resim.t), atol=1e-9)
+    assert res.maneuver["time_above_s"] == pytest.approx(3.0, abs=0.1)
+    assert res.objective == pytest.approx(3.0, abs=0.1)  # the smooth count of seconds
     assert res.maneuver["max_onset_g_per_s"] <= 1.0 + 1e-6
 
 
@@ -189,24 +215,68 @@ def test_max_plateau(tmp_path):
 
 
 @pytest.mark.slow
-def test_max_onset_cli(tmp_path):
-    out = tmp_path / "onset"
-    assert main(["solve", str(ONSET), "--out", str(out)]) == 0
+def test_max_onset(tmp_path):
+    res = solve_problem(ONSET)
+    _exported_simulation_agrees(res, tmp_path)
+    assert res.status == "optimal"
+    assert res.min_margin_mmHg >= -0.5
+    _onset_rate_respected(res)
+    op = res.problem
+    man, st, prob = op.maneuver, op.settings, op.problem
+    from antig.model.dae import build_dae
+    from antig.profiles import GProfile
+
+    dae = build_dae(prob.model, "beat-averaged")
+    T = prob.t_end_s
+
+    def plain(profile):
+        r = simulate(dae, profile, suit="standard", t_end=T, dt=0.01)
+        return margin(r, st)[0], float(np.trapezoid(r["gz"], r.t))
+
+    # 1. the optimum is at the edge: the same profile flown 10 % faster (G(1.1 t), then
+    #    held) loses vision in a plain simulation
+    tk, gk = np.array(res.maneuver["t_knots_s"]), np.array(res.maneuver["g_knots"])
+    faster = GProfile(tk, np.interp(np.minimum(tk * 1.1, T), tk, gk), smooth_s=0.025)
+    assert plain(faster)[0] < -0.5
+    # 2. optimality against an independent admissible family: the fastest constant-rate
+    #    onset to max_g that keeps the margin (bisection on the rate with plain
+    #    simulations) flies less G s than the optimum (up to 0.5 %: the optimum's own
+    #    0.5-mmHg re-simulation tolerance)
+    def ramp(rate):
+        return rapid_onset(peak_g=man.max_g, rate_g_per_s=rate, hold_s=T, lead_s=0.0)
+
+    lo, hi = 0.05, man.max_onset_g_per_s
+    assert plain(ramp(lo))[0] > 0 > plain(ramp(hi))[0]
+    while hi / lo > 1.01:
+        mid = (lo * hi) ** 0.5
+        lo, hi = (mid, hi) if plain(ramp(mid))[0] >= 0 else (lo, mid)
+    assert plain(ramp(lo))[1] <= res.maneuver["integral_g_s"] * 1.005
+    # and the optimum reaches 3.4 G sooner than that ramp does
+    t_ramp = (res.maneuver["level_g"] - 1.0) / lo
+    assert T - res.maneuver["time_above_s"] < t_ramp
+
+
+def _exported_simulation_agrees(res, tmp_path):
+    """result.json carries the maneuver summary; the exported simulate.toml flies the
+    optimal profile with the given suit: the CLI re-simulation gives the solver's margin
+    (0.1 mmHg: the same integrator and grid)."""
+    import csv
+
+    from antig.ocp.export import write_result
+
+    out = tmp_path / "out"
+    write_result(res, out)
     result = json.loads((out / "result.json").read_text())
-    assert result["status"] == "optimal"
     mv = result["maneuver"]
     for key in ("peak_g", "max_onset_g_per_s", "time_above_s", "integral_g_s", "g_knots", "t_knots_s"):
         assert key in mv
-    assert result["min_margin_mmHg"] >= -0.5
     assert mv["max_onset_g_per_s"] <= mv["onset_limit_g_per_s"] * (1 + 1e-6)
-    assert mv["peak_g"] <= 3.5 + 5e-3
-    # the exported simulate.toml flies the optimal profile with the standard valve: the
-    # CLI re-simulation gives the solver's margin (0.1 mmHg: same integrator and grid)
     sim = tmp_path / "sim"
     assert main(["simulate", str(out / "simulate.toml"), "--out", str(sim)]) == 0
-    import csv
-
     with (sim / "trajectory.csv").open() as fh:
         rows = list(csv.DictReader(fh))
+    t_s = np.array([float(r["t_s"]) for r in rows])
     p_eye = np.array([float(r["p_eye_mmHg"]) for r in rows])
-    assert abs((p_eye.min() - 21.0) - result["min_margin_mmHg"]) < 0.1
+    st = res.problem.settings
+    act = t_s >= (st.from_s or 0.0) - 1e-9
+    assert abs((p_eye[act].min() - st.min_mmHg) - result["min_margin_mmHg"]) < 0.1
