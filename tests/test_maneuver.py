@@ -167,9 +167,15 @@ def _onset_rate_respected(res):
     man = res.problem.maneuver
     prof = res.problem.problem.profile
     t = res.resim.t
-    # the re-simulation flew the optimised profile ...
+    # the re-simulation flew the optimised profile: the knots' interpolant convolved with
+    # a logistic kernel of width w, which at a corner where the slope changes by ds lies
+    # w ln2 |ds| above (convex) or below (concave) the knot value (softplus(0) = ln 2);
+    # neighbouring corners 0.2 s or more apart add softplus(-8) ~ 3e-4 of theirs: 10 %
     assert np.allclose(res.resim["gz"], prof(t), atol=1e-9)
-    assert np.allclose(prof(np.array(res.maneuver["t_knots_s"])), res.maneuver["g_knots"], atol=0.05)
+    tk, gk = np.array(res.maneuver["t_knots_s"]), np.array(res.maneuver["g_knots"])
+    ds = np.diff(np.concatenate([[0.0], np.diff(gk) / np.diff(tk), [0.0]]))
+    bound = 1.1 * res.maneuver["profile_smooth_s"] * np.log(2.0) * np.abs(ds)
+    assert np.all(np.abs(prof(tk) - gk) <= bound + 1e-9)
     # ... whose slope (sampled at 1 ms) stays within the rate limits (1e-6 G/s: rounding
     # of the linear constraints at IPOPT's tolerance)
     tf = np.linspace(t[0], t[-1], int((t[-1] - t[0]) / 1e-3) + 1)
@@ -182,7 +188,9 @@ def _onset_rate_respected(res):
 
 @pytest.mark.slow
 def test_max_plateau(tmp_path):
-    res = solve_problem(PLATEAU)
+    # 48 intervals (0.5 s; the file: 96) keep the test to ~1 min: the checks below are
+    # relative to this solution
+    res = solve_problem(PLATEAU, intervals=48)
     assert res.status == "optimal"
     assert res.min_margin_mmHg >= -0.5
     _onset_rate_respected(res)
@@ -216,7 +224,7 @@ def test_max_plateau(tmp_path):
 
 @pytest.mark.slow
 def test_max_onset(tmp_path):
-    res = solve_problem(ONSET)
+    res = solve_problem(ONSET, intervals=50)  # 0.4 s (the file: 100), for speed
     _exported_simulation_agrees(res, tmp_path)
     assert res.status == "optimal"
     assert res.min_margin_mmHg >= -0.5
