@@ -227,8 +227,11 @@ class Transcription:
         return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
 
     # -- bounds that change without a rebuild --------------------------------------
-    def signal_bounds(self, threshold: float, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``."""
+    def signal_bounds(self, threshold, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``.
+
+        ``threshold`` is a number or one value per collocation point (a local back-off).
+        """
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         lbg[self.ig_sig] = np.where(active, threshold / self.sig_scale, -np.inf)
         return lbg, ubg
@@ -490,7 +493,10 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         rV, xeV, sV = F_int(XsV, ZsV, ua, ub, Es, tc, hs, Ps)
         G = ca.Function("step_eq", [V, xk_s, ua, ub, Es, tc, hs, Ps], [rV, xeV, sV])
         step = ca.rootfinder("radau_step", "newton", G, {"abstol": 1e-12, "max_iter": 30,
-                                                         "linear_solver": "csparse", "error_on_fail": False})
+                                                         "linear_solver": "csparse", "error_on_fail": False,
+                                                         # IPOPT cuts a trial step whose Newton solve
+                                                         # fails (NaN): no input dumps on stderr
+                                                         "show_eval_warnings": False})
         z_guess = np.zeros(0) if not nz else (np.ones(nz) if stage.z_guess is None
                                                 else np.asarray(stage.z_guess, dtype=float) / z_scale)
         XN = ca.horzcat(*[W(ix_x[k, 0]) for k in range(N)])
