@@ -144,6 +144,27 @@ def test_toy_integral_closed_form(tmp_path):
 
 
 @pytest.mark.slow
+def test_toy_cooptimised_suit(tmp_path):
+    # the toy with the suit co-optimised: the pressure constraint never binds, so G keeps
+    # its closed form; the commands are decisions within the [suit] bounds and rate limit
+    # (the 1e-3 effort tie-breaker costs only ~2e-6 for a few kPa here, IPOPT's
+    # tolerance, so their values are not pinned down)
+    text = TOY.replace('[suit]\nschedule = "standard"', '[suit]\nschedule = "optimize"\nmax_psi = 10.0')
+    text = text.replace("smoothness = 0.0", 'smoothness = 0.0\nsuit = "co-optimise"')
+    p = tmp_path / "toy.toml"
+    p.write_text(text)
+    res = solve_problem(p)
+    assert res.status == "optimal" and res.problem.maneuver.suit == "co-optimise"
+    assert res.objective == pytest.approx(10.0, rel=1e-5)
+    st = res.problem.settings
+    for v in res.commands_kPa.values():
+        assert v.min() >= -1e-8 and v.max() <= st.max_kPa + 1e-8
+        assert np.max(np.abs(np.diff(v) / np.diff(res.t_knots))) <= st.rate_limit_kPa_per_s * (1 + 1e-6)
+    assert res.schedule.source == "optimised"
+    assert res.maneuver["max_onset_g_per_s"] <= 1.0 + 1e-6
+
+
+@pytest.mark.slow
 def test_toy_time_above(tmp_path):
     # most time above 2 G in 4 s from 1 G at <= 1 G/s: full onset rate, 2 G at 1 s, then
     # stay above: 3 s. The NLP maximises a logistic step of width 0.02 G, so G rises a
