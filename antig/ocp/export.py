@@ -25,6 +25,9 @@ written files have exactly those):
 ``solution.png``
     G, the schedule against the standard valve, pressures at eye/arch/brain level against
     the threshold.
+``profile.csv`` (maneuver-limit problems only)
+    ``t_s,gz``: the knots of the optimal G profile; ``simulate.toml`` then flies that
+    profile (with the given suit, or the co-optimised schedule).
 
 Every file is written to a temporary name in the same directory and renamed into place,
 so a crash leaves either the previous file or the complete new one, never a half file.
@@ -53,7 +56,8 @@ __all__ = ["RESULT_FIELDS", "prepare_out_dir", "valve_table", "valve_table_check
 #: result.json's fields (top level and nested), as documented in docs/outputs.md
 RESULT_FIELDS = {
     "": ["status", "problem", "objective", "objective_kind", "effort_kPa2_s", "constraint",
-         "bladders", "baselines", "valve_table", "violation", "solver", "files", "versions", "notes"],
+         "bladders", "baselines", "valve_table", "violation", "maneuver", "solver", "files", "versions",
+         "notes"],
     "constraint": ["signal", "min_mmHg", "from_s", "above_g", "min_margin_mmHg", "t_min_margin_s"],
     "baselines.none": ["objective", "effort_kPa2_s", "min_margin_mmHg", "t_min_margin_s"],
     "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
@@ -131,6 +135,15 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+def flown_profile(res: OptimizationResult):
+    """The G profile the optimum flies: the problem's, or the optimal one of a maneuver problem."""
+    if res.maneuver is not None:
+        from .maneuver import optimal_profile
+
+        return optimal_profile(res.maneuver["t_knots_s"], res.maneuver["g_knots"])
+    return res.problem.problem.profile
+
+
 def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str], np.ndarray]:
     """The optimal schedule as a G-to-pressure table (see the module notes).
 
@@ -142,7 +155,7 @@ def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str
         One row per G of the grid (step ``step_g``, from the first multiple of the step
         at or above the starting G to the peak G), pressures in kPa, non-decreasing in G.
     """
-    prof = res.problem.problem.profile
+    prof = flown_profile(res)
     t = np.linspace(res.t_knots[0], res.t_knots[-1], 20001)
     g = np.asarray(prof(t), dtype=float)
     k_peak = int(np.argmax(g))
@@ -169,12 +182,13 @@ def valve_table_check(res: OptimizationResult, header, rows) -> dict:
     """
     prob, st = res.problem.problem, res.problem.settings
     t = res.resim.t
-    g = np.asarray(prob.profile(t), dtype=float)
+    prof = flown_profile(res)
+    g = np.asarray(prof(t), dtype=float)
     cmds = {h[len("suit_"):-len("_kPa")]: np.interp(g, rows[:, 0], rows[:, j], left=0.0)
             for j, h in enumerate(header) if j > 0}
     # the knots of the law in time: every re-simulation step (0.01 s) is fine enough
     sched = schedule_from_knots(t, cmds, source="valve table")
-    r = simulate(res.resim.dae, prob.profile, suit=sched,
+    r = simulate(res.resim.dae, prof, suit=sched,
                  pressure_breathing=prob.pressure_breathing, t_end=float(t[-1]), dt=float(t[1] - t[0]))
     m, tm = margin(r, st)
     bl = list(prob.model.suit.bladders)
@@ -200,7 +214,7 @@ def _json_safe(obj):
 
 #: every file write_result writes (prepare_out_dir refuses to overwrite them without force)
 OUTPUT_FILES = ("schedule.csv", "valve_table.csv", "trajectory.csv", "summary.json", "result.json",
-                "simulate.toml", "solution.png")
+                "simulate.toml", "solution.png", "profile.csv")
 
 
 def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
@@ -221,6 +235,7 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
         "baselines": {k: {f: v.get(f) for f in RESULT_FIELDS["baselines.none"]} for k, v in res.baselines.items()},
         "valve_table": valve,
         "violation": res.violation,
+        "maneuver": res.maneuver,
         "solver": {
             "name": sv.get("name", "ipopt"),
             "linear_solver": sv.get("linear_solver", "mumps"),
@@ -264,7 +279,7 @@ def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[s
     bl = list(prob.model.suit.bladders)
     files = {}
     sched = out / "schedule.csv"
-    gz = np.asarray(prob.profile(res.t_knots), dtype=float)
+    gz = np.asarray(flown_profile(res)(res.t_knots), dtype=float)
     kpa = [np.asarray(res.commands_kPa[b], dtype=float) for b in bl]
     _atomic_csv(sched, ["t_s", "gz", *[f"suit_{b}_kPa" for b in bl], *[f"suit_{b}_psi" for b in bl]],
                 np.column_stack([res.t_knots, gz, *kpa, *[units.convert(k, "kPa", "psi") for k in kpa]]))
@@ -280,6 +295,14 @@ def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[s
     files["result"] = rj
     sim = simulation_part(prob.file, prob.raw)
     sim["suit"]["schedule"] = "schedule.csv"
+    if res.maneuver is not None:  # the optimal G profile (and a given suit, exactly)
+        sim["profile"] = {"kind": "points", "t_s": res.maneuver["t_knots_s"], "gz": res.maneuver["g_knots"],
+                          "smooth_s": res.maneuver["profile_smooth_s"]}
+        if res.problem.maneuver.suit == "given":
+            sim["suit"]["schedule"] = simulation_part(prob.file, prob.raw)["suit"]["schedule"]
+        prof_csv = out / "profile.csv"
+        _atomic_csv(prof_csv, ["t_s", "gz"], np.column_stack([res.maneuver["t_knots_s"], res.maneuver["g_knots"]]))
+        files["profile"] = prof_csv
     sim.setdefault("simulation", {})
     sim["simulation"] = {**sim["simulation"], "t_end_s": float(prob.t_end_s), "dt_s": 0.01}
     sim["name"] = f"{prob.name}-solution"

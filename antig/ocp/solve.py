@@ -62,6 +62,8 @@ class OptimizationProblem:
 
     problem: Problem
     settings: OCPSettings
+    #: the [maneuver] section (antig.ocp.maneuver.ManeuverSettings): G(t) is a decision
+    maneuver: object | None = None
 
 
 @dataclass
@@ -83,6 +85,8 @@ class OptimizationResult:
     solver: dict
     violation: dict | None = None
     messages: list[str] = field(default_factory=list)
+    #: maneuver-limit problems: the optimal G profile's summary (antig.ocp.maneuver.maneuver_summary)
+    maneuver: dict | None = None
     #: final NLP solve: w, lam_g, lam_x, p (numpy arrays) and f (scaled objective)
     nlp_solution: dict | None = None
     #: the Transcription and the IPOPT Function of that final solve
@@ -158,9 +162,13 @@ def dump_toml(data: dict) -> str:
 
 def simulation_part(path: Path, raw: dict) -> dict:
     """The problem without the optimisation sections, paths made absolute, suit 'none'."""
-    sim = {k: v for k, v in raw.items() if k not in ("constraint", "objective", "solver")}
+    sim = {k: v for k, v in raw.items() if k not in ("constraint", "objective", "solver", "maneuver")}
     sim["suit"] = {k: v for k, v in dict(raw.get("suit", {})).items() if k not in _SUIT_OPT_KEYS}
-    sim["suit"]["schedule"] = "none"
+    sched = sim["suit"].get("schedule")
+    given = "maneuver" in raw and sched != "optimize"  # a maneuver flown with a given suit keeps it
+    sim["suit"]["schedule"] = (sched or "none") if given else "none"
+    if given and isinstance(sched, str) and sched.lower().endswith(".csv") and not Path(sched).is_absolute():
+        sim["suit"]["schedule"] = str((path.parent / sched).resolve())
     model = sim.get("model")
     if isinstance(model, str) and (model.endswith(".toml") or len(Path(model).parts) > 1):
         if not Path(model).is_absolute():
@@ -211,7 +219,14 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         raw[sec] = tab
     suit = raw.get("suit", {})
     _unknown(path, "[suit]", suit, _SUIT_OPT_KEYS | {"schedule", "pressure_breathing", "delay_s"})
-    if suit.get("schedule") != "optimize":
+    maneuver = None
+    if "maneuver" in raw:
+        from .maneuver import read_maneuver
+
+        maneuver = read_maneuver(path, raw["maneuver"], suit.get("schedule", "none"), raw.get("constraint"))
+        if "objective" in raw:
+            _fail(path, "[objective]", "not used with [maneuver] (its key 'kind' is the objective)")
+    elif suit.get("schedule") != "optimize":
         _fail(path, "[suit] key 'schedule'", f"expected \"optimize\" for antig solve, got {suit.get('schedule')!r}")
     con = raw.get("constraint")
     if con is None:
@@ -257,6 +272,8 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if tr not in TRANSCRIPTIONS:
         _fail(path, "[solver] key 'transcription'", f"{tr!r} is not one of {', '.join(TRANSCRIPTIONS)}")
     st.transcription = tr
+    if maneuver is not None and tr != "collocation":
+        _fail(path, "[solver] key 'transcription'", f"{tr!r}: maneuver-limit problems use 'collocation'")
     st.intervals = _num(path, "[solver] key 'intervals'", sol.get("intervals", 150), 2, 5000, integer=True)
     if intervals is not None:
         st.intervals = int(intervals)
@@ -282,7 +299,7 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         os.unlink(tmp)
     prob = replace(prob, file=path, raw=raw)
     st.pressure_breathing = prob.pressure_breathing
-    return OptimizationProblem(prob, st)
+    return OptimizationProblem(prob, st, maneuver)
 
 
 def schedule_from_knots(t: np.ndarray, commands_kPa: dict[str, np.ndarray], source: str = "optimised") -> SuitSchedule:
@@ -622,5 +639,14 @@ def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool =
         Never raises for an infeasible problem: status "infeasible" with the smallest
         achievable peak violation in ``violation``.
     """
+    if not isinstance(path_or_problem, OptimizationProblem):
+        path_or_problem = load_optimization_problem(path_or_problem, intervals)
+    if path_or_problem.maneuver is not None:  # G(t) is a decision: antig.ocp.maneuver
+        from .maneuver import solve_maneuver
+
+        op = path_or_problem
+        if intervals is not None and op.settings.intervals != intervals:
+            op = replace(op, settings=replace(op.settings, intervals=int(intervals)))
+        return solve_maneuver(op, verbose)
     ocp = ProtectionOCP(path_or_problem, intervals=intervals, verbose=verbose)
     return ocp.solve()
