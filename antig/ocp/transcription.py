@@ -147,7 +147,8 @@ def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
 
 def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSettings,
                         t0: float, t_end: float, elastic: bool = False,
-                        elastic_effort_weight: float = 1e-4) -> Transcription:
+                        elastic_effort_weight: float = 1e-4, parallelization: str = "serial",
+                        interval_hook=None) -> Transcription:
     """Build the collocation NLP (see the module notes).
 
     Parameters
@@ -162,6 +163,13 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     elastic : bool
         Add slacks on the path constraint and minimise the peak violation (then its
         integral, then a tiny effort) instead of the objective.
+    parallelization : str
+        ``Function.map`` mode over the intervals: "serial" (default), "unroll", "thread"
+        or "openmp" (a speed hook for the benchmarks).
+    interval_hook : callable, optional
+        ``interval_hook(F) -> Function`` replaces the per-interval SX function ``F``
+        before it is mapped, e.g. by a compiled equivalent (a speed hook for the
+        benchmarks; it must keep F's signature and values).
 
     Returns
     -------
@@ -287,7 +295,9 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
     F_int = ca.Function("interval", [Xs, Zs, ua, ub, Uf, tc],
                         [ca.vertcat(*res), x_end, ca.vertcat(*sigs), eff])
-    F_map = F_int.map(N, "serial")
+    if interval_hook is not None:
+        F_int = interval_hook(F_int)
+    F_map = F_int.map(N, parallelization)
     Xall = ca.horzcat(*[w[ix_x[k, j]] for k in range(N) for j in range(d + 1)])
     Zall = ca.horzcat(*[w[ix_z[k, j]] for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
     UA = ca.horzcat(*[w[ix_u[:, k]] for k in range(N)])
@@ -352,8 +362,12 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     return tr
 
 
-def make_solver(tr: Transcription, verbose: bool = False) -> ca.Function:
-    """IPOPT (MUMPS, exact Hessian) on the transcription."""
+def make_solver(tr: Transcription, verbose: bool = False, options: dict | None = None) -> ca.Function:
+    """IPOPT (MUMPS, exact Hessian) on the transcription.
+
+    ``options`` (nlpsol options, e.g. ``{"expand": True, "ipopt.hessian_approximation":
+    "limited-memory"}``) override the defaults below; a speed hook for the benchmarks.
+    """
     opts = {
         "ipopt.linear_solver": "mumps",
         "ipopt.hessian_approximation": "exact",
@@ -368,4 +382,5 @@ def make_solver(tr: Transcription, verbose: bool = False) -> ca.Function:
         "ipopt.perturb_always_cd": "yes",
         "print_time": False,
     }
+    opts.update(options or {})
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)
