@@ -8,6 +8,7 @@ prints a table and records its raw numbers in ``benchmarks/results/latest.json``
 #: benchmark name -> module (inside this package)
 BENCHMARKS = {
     "simulate": "benchmarks.simulate",
+    "solve": "benchmarks.solve",
 }
 
 __all__ = ["BENCHMARKS"]

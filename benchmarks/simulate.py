@@ -28,10 +28,6 @@ Run ``python -m benchmarks simulate --repeats 5`` (or ``--quick``); the results 
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -39,17 +35,16 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy
 from scipy.integrate import solve_ivp
 
-import antig
 from antig.model import load_model
 from antig.model.dae import build_dae
 from antig.profiles import plateau, rapid_onset
 from antig.simulate import input_expressions, simulate
 
+from .common import RESULTS_DIR, fmt_s, grid_table, machine_info, median, update_results
+
 NAME = "simulate"
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
 
 MODEL = "reference-adult"
 SUIT = "standard"
@@ -71,74 +66,8 @@ NEWTON_ABSTOL = 1e-10
 
 
 # --------------------------------------------------------------------------- helpers
-def machine_info() -> dict[str, Any]:
-    """Platform, CPUs and library versions."""
-    cpu_model = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu_model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        usable = os.cpu_count()
-    return {
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "processor": cpu_model or platform.processor(),
-        "cpu_count": os.cpu_count(),
-        "cpu_usable": usable,
-        "python": platform.python_version(),
-        "antig": antig.__version__,
-        "casadi": ca.__version__,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
-    }
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with tmp.open("w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def update_results(path: Path, name: str, section: dict) -> None:
-    """Put one benchmark's ``section`` into the results file (other benchmarks kept)."""
-    data: dict[str, Any] = {}
-    if path.is_file():
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
-            data = {}
-    if not isinstance(data.get("benchmarks"), dict):
-        data = {"benchmarks": {}}
-    data["benchmarks"][name] = section
-    data["updated"] = section["started"]
-    write_json_atomic(path, data)
-
-
-def _median(xs):
-    return statistics.median(xs) if xs else None
-
-
-def _fmt_s(x: float | None) -> str:
-    if x is None:
-        return "-"
-    return f"{x:.3g} s" if x < 100 else f"{x:.0f} s"
+_median = median
+_fmt_s = fmt_s
 
 
 class _Timeout(Exception):
@@ -484,7 +413,7 @@ def table(section: dict) -> str:
         a = e["antig"]
         rows.append([fid, f"{e['grid_dt_s']:g} s", _fmt_s(e["build_median_s"]),
                      f"{_fmt_s(a['wall_median_s'])} ({a['integrator']})", f"{a['x_real_time']:.3g}"])
-    lines += _grid(hdr, rows)
+    lines += grid_table(hdr, rows)
     base_rows = []
     for fid, e in section["fidelities"].items():
         for method, b in e["scipy"].items():
@@ -504,15 +433,9 @@ def table(section: dict) -> str:
             ])
     if base_rows:
         lines += ["", "scipy.integrate.solve_ivp on the same equations (exact Jacobian):", ""]
-        lines += _grid(["fidelity", "method", "scipy", "x real time", "antig/scipy",
+        lines += grid_table(["fidelity", "method", "scipy", "x real time", "antig/scipy",
                         "p_eye diff", "x(t_end) diff", "note"], base_rows)
     return "\n".join(lines)
-
-
-def _grid(hdr, rows):
-    w = [max(len(str(r[i])) for r in [hdr, *rows]) for i in range(len(hdr))]
-    fmt = lambda r: "| " + " | ".join(str(c).ljust(w[i]) for i, c in enumerate(r)) + " |"  # noqa: E731
-    return [fmt(hdr), "|" + "|".join("-" * (x + 2) for x in w) + "|", *[fmt(r) for r in rows]]
 
 
 def main(argv=None) -> int:

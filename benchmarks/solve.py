@@ -1,0 +1,338 @@
+"""Benchmark: solve ``ror-7g-optimize`` (beat-averaged) with antig, its fast paths and baselines.
+
+Sections (each case runs in its own child process, :mod:`benchmarks.solve_worker`, so
+that its peak memory is its own; all in the same run, so the ratios compare like with
+like on a machine whose load changes):
+
+* **sizes**: antig's default path (what ``antig solve`` does) at 100, 300, 1000 and 3000
+  intervals: build time (transcription + nlpsol set-up), solve time (the IPOPT call),
+  iterations, peak RSS, the share of the solve spent in function evaluation, wall and
+  CPU time; the fitted exponent of solve time against intervals.
+* **fastpaths**: every variant of :mod:`benchmarks.fastpaths` at one size (300), each a
+  single change against ``default``; ratios of solve, build and first-run total.
+* **baselines**: a plain CasADi ``Opti`` formulation and a scipy SLSQP
+  single-shooting formulation (:mod:`benchmarks.baselines`) of the same problem: the
+  time to a solution with an effort and a re-simulated margin at least as good as
+  antig's, and its ratio to antig's build + solve.
+* **profile**: one default solve at the fast-path size with IPOPT's
+  ``print_timing_statistics`` (function evaluation vs linear algebra).
+* **re-solve**, **sensitivity**, **pulsatile**: run when the antig API for them exists
+  (``ProtectionOCP``-style re-solve, :mod:`antig.sensitivity`, a pulsatile problem);
+  otherwise recorded as missing with the reason.
+* **targets**: the issue's targets at 300 intervals, each met or missed and by how much.
+
+``python -m benchmarks solve [--repeats 5] [--quick] [--sizes 100,300] [--only SECTION,...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import time
+from pathlib import Path
+from typing import Any
+
+from .common import (RESULTS_DIR, fit_exponent, fmt_s, grid_table, log, machine_info, median,
+                     run_worker, update_results)
+from .fastpaths import VARIANTS
+
+NAME = "solve"
+PROBLEM = "ror-7g-optimize"
+WORKER = "benchmarks.solve_worker"
+SECTIONS = ["sizes", "fastpaths", "baselines", "profile", "resolve", "sensitivity", "pulsatile"]
+#: a first-time user's whole run: build + solve, and for compiled paths the compile
+TARGETS = {"resolve_s": 1.0, "first_solve_incl_build_s": 5.0, "scipy_ratio": 50.0,
+           "solve_exponent": 1.2, "peak_rss_3000_mb": 2048.0}
+
+
+def _summary(w: dict) -> dict:
+    """Medians over the repeats of one worker result."""
+    reps = w.get("repeats", [])
+    s: dict[str, Any] = {"status": w.get("status", "ok"), "repeats_done": len(reps)}
+    for key in ("build_s", "solve_s", "build_cpu_s", "solve_cpu_s", "function_eval_s", "iterations",
+                "objective_kPa2_s", "transcription_s", "solver_setup_s"):
+        vals = [r[key] for r in reps if r.get(key) is not None]
+        if vals:
+            s[f"{key}_median"] = median(vals)
+    if "build_s_median" in s and "solve_s_median" in s:
+        s["first_run_s"] = reps[0]["build_s"] + reps[0]["solve_s"]
+        s["total_median_s"] = s["build_s_median"] + s["solve_s_median"]
+        s["function_eval_share"] = s.get("function_eval_s_median", 0.0) / s["solve_s_median"]
+    if reps:
+        s["return_status"] = reps[0].get("return_status")
+    for key in ("peak_rss_mb", "n_variables", "n_constraints", "resim_min_margin_mmHg", "resim_effort_kPa2_s"):
+        if key in w:
+            s[key] = w[key]
+    return s
+
+
+def _worker(args: list[str], timeout_s: float) -> dict:
+    w = run_worker(WORKER, args, timeout_s)
+    w.pop("stdout", None) if "Timing Statistics" not in w.get("stdout", "") else None
+    return w
+
+
+def run_sizes(a, section):
+    out = {}
+    for N in a.sizes:
+        log(f"[solve] sizes: antig default, {N} intervals ...")
+        w = _worker(["--problem", PROBLEM, "--intervals", str(N), "--repeats", str(a.repeats),
+                     "--budget", str(a.budget)], a.timeout)
+        s = _summary(w)
+        out[str(N)] = {"summary": s, "raw": w}
+        log(f"[solve]   {N}: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))} "
+            f"(cpu {fmt_s(s.get('solve_cpu_s_median'))}), {s.get('iterations_median')} it, "
+            f"{s.get('peak_rss_mb', 0):.0f} MB, {s['repeats_done']} runs, {s['status']}")
+    ns = [int(n) for n in out if out[n]["summary"].get("solve_s_median")]
+    section["sizes"] = out
+    section["solve_exponent_wall"] = fit_exponent(ns, [out[str(n)]["summary"]["solve_s_median"] for n in ns])
+    section["solve_exponent_cpu"] = fit_exponent(ns, [out[str(n)]["summary"]["solve_cpu_s_median"] for n in ns])
+
+
+def run_fastpaths(a, section):
+    out = {}
+    for v in a.variants:
+        log(f"[solve] fastpaths: {v}, {a.fast_size} intervals ...")
+        w = _worker(["--problem", PROBLEM, "--intervals", str(a.fast_size), "--variant", v,
+                     "--repeats", str(a.repeats), "--budget", str(a.budget)], a.timeout)
+        out[v] = {"description": VARIANTS[v]["description"], "summary": _summary(w), "raw": w}
+        s = out[v]["summary"]
+        log(f"[solve]   {v}: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))}"
+            f" (cpu {fmt_s(s.get('solve_cpu_s_median'))}), {s.get('iterations_median')} it, {s['status']}")
+    ref = out.get("default", {}).get("summary", {})
+    for v, e in out.items():
+        s = e["summary"]
+        for key in ("solve_s_median", "solve_cpu_s_median", "build_s_median", "build_cpu_s_median", "first_run_s"):
+            if s.get(key) and ref.get(key):
+                s[f"{key}_over_default"] = s[key] / ref[key]
+    section["fastpaths"] = {"intervals": a.fast_size, "variants": out}
+
+
+def _antig_at(section, N):
+    e = section.get("sizes", {}).get(str(N)) or (section.get("fastpaths", {}).get("variants", {}).get("default")
+                                                 if section.get("fastpaths", {}).get("intervals") == N else None)
+    return e["summary"] if e else None
+
+
+def run_baselines(a, section):
+    N = a.fast_size
+    ref = _antig_at(section, N)
+    if ref is None:
+        log(f"[solve] baselines: antig default at {N} intervals first ...")
+        ref = _summary(_worker(["--problem", PROBLEM, "--intervals", str(N), "--repeats", str(a.repeats),
+                                "--budget", str(a.budget)], a.timeout))
+    out: dict[str, Any] = {"intervals": N, "antig": ref}
+    if "opti" in a.baselines:
+        log(f"[solve] baselines: CasADi Opti, {N} intervals ...")
+        w = _worker(["--problem", PROBLEM, "--intervals", str(N), "--method", "opti", "--repeats", str(a.repeats),
+                     "--budget", str(a.budget)], a.timeout)
+        s = _summary(w)
+        if s.get("total_median_s") and ref.get("total_median_s"):
+            s["time_over_antig"] = s["total_median_s"] / ref["total_median_s"]
+            s["solve_over_antig"] = s["solve_s_median"] / ref["solve_s_median"]
+        out["opti"] = {"summary": s, "raw": w}
+        log(f"[solve]   opti: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))}, "
+            f"{s.get('iterations_median')} it, x{s.get('time_over_antig', float('nan')):.3g} antig")
+    if "scipy" in a.baselines:
+        import json
+        target = None
+        if ref.get("resim_effort_kPa2_s") is not None:
+            target = {"effort_kPa2_s": ref["resim_effort_kPa2_s"], "min_margin_mmHg": ref["resim_min_margin_mmHg"]}
+        log(f"[solve] baselines: scipy SLSQP, {a.controls} controls, cap {a.scipy_cap:.0f} s ...")
+        w = _worker(["--problem", PROBLEM, "--method", "scipy", "--controls", str(a.controls), "--cap",
+                     str(a.scipy_cap)] + (["--target", json.dumps(target)] if target else []),
+                    a.scipy_cap + 600)
+        s = {k: w.get(k) for k in ("status", "reached", "time_to_target_s", "best", "best_is_feasible", "wall_s",
+                                   "simulations", "iterations", "controls", "cap_s", "peak_rss_mb", "message")}
+        t_antig = ref.get("total_median_s")
+        if t_antig:
+            if s.get("reached"):
+                s["ratio_time_to_target_over_antig"] = s["time_to_target_s"] / t_antig
+            elif s.get("wall_s"):
+                s["ratio_lower_bound"] = s["wall_s"] / t_antig  # did not reach: at least this
+        out["scipy"] = {"summary": s, "history": w.get("history"), "raw_status": w.get("status")}
+        log(f"[solve]   scipy: {s.get('status')}, reached={s.get('reached')}, best {s.get('best')}")
+    section["baselines"] = out
+
+
+def run_profile(a, section):
+    log(f"[solve] profile: IPOPT timing statistics, {a.fast_size} intervals ...")
+    w = run_worker(WORKER, ["--problem", PROBLEM, "--intervals", str(a.fast_size), "--profile", "--repeats", "1"],
+                   a.timeout)
+    text = w.get("stdout", "")
+    i = text.find("Timing Statistics")
+    block = text[i:].split("\n\n", 2)[:2] if i >= 0 else []
+    section["profile"] = {"intervals": a.fast_size, "summary": _summary(w),
+                          "ipopt_timing_statistics": "\n\n".join(block).strip() if block else None}
+
+
+def _api(module: str, attr: str | None = None):
+    try:
+        m = importlib.import_module(module)
+    except ImportError:
+        return None
+    return getattr(m, attr, None) if attr else m
+
+
+def run_resolve(a, section):
+    cls = _api("antig.ocp", "ProtectionOCP") or _api("antig.ocp.solve", "ProtectionOCP")
+    section["resolve"] = ({"status": "missing", "reason": "no ProtectionOCP (parametric re-solve) API in "
+                                                          "antig.ocp yet (branch ocp)"} if cls is None else
+                          {"status": "todo", "reason": "ProtectionOCP exists; benchmark not written for its API"})
+
+
+def run_sensitivity(a, section):
+    m = _api("antig.sensitivity")
+    section["sensitivity"] = ({"status": "missing", "reason": "no antig.sensitivity module yet (branch sens)"}
+                              if m is None else
+                              {"status": "todo", "reason": "antig.sensitivity exists; benchmark not written for it"})
+
+
+def run_pulsatile(a, section):
+    section["pulsatile"] = {"status": "missing",
+                            "reason": "antig solve refuses fidelity 'pulsatile' ([solver] fidelity: only "
+                                      "'beat-averaged' is implemented for optimisation); no pulsatile problem"}
+
+
+def targets(section) -> dict:
+    """Each target at 300 intervals: value, limit, met, and by how much."""
+    out = {}
+    ref = _antig_at(section, 300)
+
+    def put(name, value, limit, lower_is_better=True, note=""):
+        if value is None:
+            out[name] = {"value": None, "limit": limit, "met": None, "note": note or "not measured"}
+            return
+        met = value <= limit if lower_is_better else value >= limit
+        out[name] = {"value": value, "limit": limit, "met": met,
+                     "factor_off": (value / limit if lower_is_better else limit / value) if not met else None,
+                     "note": note}
+    rs = section.get("resolve", {})
+    put("resolve_s", rs.get("solve_s_median"), TARGETS["resolve_s"], note=rs.get("reason", ""))
+    put("first_solve_incl_build_s", ref.get("first_run_s") if ref else None, TARGETS["first_solve_incl_build_s"],
+        note="build + solve of the first repeat, default path, wall time")
+    sc = section.get("baselines", {}).get("scipy", {}).get("summary", {})
+    r = sc.get("ratio_time_to_target_over_antig") or sc.get("ratio_lower_bound")
+    put("scipy_ratio", r, TARGETS["scipy_ratio"], lower_is_better=False,
+        note="" if sc.get("reached") else "scipy did not reach antig's solution: ratio is a lower bound (cap / antig)")
+    put("solve_exponent", section.get("solve_exponent_wall"), TARGETS["solve_exponent"],
+        note=f"cpu-time exponent {section.get('solve_exponent_cpu')}")
+    big = section.get("sizes", {}).get("3000", {}).get("summary", {})
+    put("peak_rss_3000_mb", big.get("peak_rss_mb"), TARGETS["peak_rss_3000_mb"])
+    return out
+
+
+def table(section) -> str:
+    lines = [f"antig solve benchmark: {PROBLEM} (beat-averaged); medians; wall (cpu) times",
+             f"machine: {section['machine']['processor']}, {section['machine']['cpu_usable']} CPUs, "
+             f"load {section['machine']['load_average_1_5_15_min']}", ""]
+    if "sizes" in section:
+        rows = []
+        for N, e in section["sizes"].items():
+            s = e["summary"]
+            rows.append([N, s.get("n_variables", "-"), fmt_s(s.get("build_s_median")),
+                         f"{fmt_s(s.get('solve_s_median'))} ({fmt_s(s.get('solve_cpu_s_median'))})",
+                         s.get("iterations_median", "-"), f"{100 * s.get('function_eval_share', 0):.0f} %",
+                         f"{s.get('peak_rss_mb', 0):.0f} MB", f"{s.get('resim_min_margin_mmHg', float('nan')):.2f}",
+                         f"{s['repeats_done']} ({s['status']})"])
+        lines += grid_table(["intervals", "variables", "build", "solve (cpu)", "iter", "f-eval", "peak RSS",
+                             "margin mmHg", "runs"], rows)
+        lines += [f"solve time ~ intervals^{section.get('solve_exponent_wall')} (wall), "
+                  f"^{section.get('solve_exponent_cpu')} (cpu)", ""]
+    if "fastpaths" in section:
+        rows = []
+        for v, e in section["fastpaths"]["variants"].items():
+            s = e["summary"]
+            rows.append([v, fmt_s(s.get("build_s_median")), f"{fmt_s(s.get('solve_s_median'))} "
+                         f"({fmt_s(s.get('solve_cpu_s_median'))})", s.get("iterations_median", "-"),
+                         fmt_s(s.get("first_run_s")),
+                         f"{s.get('solve_cpu_s_median_over_default', float('nan')):.2f}",
+                         f"{s.get('first_run_s_over_default', float('nan')):.2f}",
+                         f"{s.get('peak_rss_mb', 0):.0f} MB", s.get("return_status", s["status"])])
+        lines += [f"fast paths at {section['fastpaths']['intervals']} intervals (ratios to default; < 1 is faster):"]
+        lines += grid_table(["variant", "build", "solve (cpu)", "iter", "first run", "solve cpu/def",
+                             "first run/def", "peak RSS", "status"], rows) + [""]
+    if "baselines" in section:
+        b = section["baselines"]
+        if "opti" in b:
+            s = b["opti"]["summary"]
+            lines.append(f"Opti baseline ({b['intervals']} intervals): build {fmt_s(s.get('build_s_median'))}, solve "
+                         f"{fmt_s(s.get('solve_s_median'))}, {s.get('iterations_median')} it, "
+                         f"{s.get('return_status')}; time / antig = {s.get('time_over_antig', float('nan')):.3g}")
+        if "scipy" in b:
+            s = b["scipy"]["summary"]
+            lines.append(f"scipy SLSQP baseline ({s.get('controls')} controls, cap {s.get('cap_s')} s): {s.get('status')}, "
+                         f"reached antig's solution: {s.get('reached')}; best {s.get('best')}; "
+                         f"ratio {s.get('ratio_time_to_target_over_antig') or ('>= %.3g' % s['ratio_lower_bound'] if s.get('ratio_lower_bound') else '-')}")
+        lines.append("")
+    for k in ("resolve", "sensitivity", "pulsatile"):
+        if k in section and section[k].get("status") != "ok":
+            lines.append(f"{k}: {section[k]['status']}: {section[k].get('reason')}")
+    if "profile" in section and section["profile"].get("ipopt_timing_statistics"):
+        lines += ["", f"IPOPT timing statistics, default path, {section['profile']['intervals']} intervals:",
+                  section["profile"]["ipopt_timing_statistics"]]
+    if "targets" in section:
+        lines += ["", "targets (300 intervals):"]
+        for k, t in section["targets"].items():
+            state = "not measured" if t["met"] is None else ("met" if t["met"] else f"MISSED (x{t['factor_off']:.3g})")
+            lines.append(f"  {k}: {t['value']} vs {t['limit']}: {state} {t['note']}")
+    return "\n".join(lines)
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m benchmarks solve", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=None, help="runs per case (default 5; 1 with --quick)")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (6 and 12 intervals), 1 repeat, short caps")
+    ap.add_argument("--sizes", default=None, help="intervals, comma-separated (default 100,300,1000,3000)")
+    ap.add_argument("--fast-size", type=int, default=None, help="intervals of fastpaths/baselines/profile (300)")
+    ap.add_argument("--variants", default=",".join(VARIANTS), help="fast-path variants, comma-separated")
+    ap.add_argument("--baselines", default="opti,scipy")
+    ap.add_argument("--only", default=",".join(SECTIONS), help=f"sections: {','.join(SECTIONS)}")
+    ap.add_argument("--controls", type=int, default=25, help="scipy baseline: piecewise-constant controls")
+    ap.add_argument("--scipy-cap", type=float, default=None, help="scipy baseline wall-time cap, s (300)")
+    ap.add_argument("--budget", type=float, default=None,
+                    help="per case: stop repeating after this many s (default 600; the runs done are recorded)")
+    ap.add_argument("--timeout", type=float, default=3600.0, help="per case: kill the child after this many s")
+    ap.add_argument("--output", type=Path, default=None)
+    a = ap.parse_args(argv)
+    a.repeats = a.repeats or (1 if a.quick else 5)
+    a.sizes = [int(s) for s in (a.sizes or ("6,12" if a.quick else "100,300,1000,3000")).split(",")]
+    a.fast_size = a.fast_size or (6 if a.quick else 300)
+    a.variants = [v for v in a.variants.split(",") if v]
+    for v in a.variants:
+        if v not in VARIANTS:
+            ap.error(f"unknown variant {v!r}; known: {', '.join(VARIANTS)}")
+    a.baselines = [b for b in a.baselines.split(",") if b]
+    a.only = [s for s in a.only.split(",") if s]
+    for s in a.only:
+        if s not in SECTIONS:
+            ap.error(f"unknown section {s!r}; known: {', '.join(SECTIONS)}")
+    a.scipy_cap = a.scipy_cap or (20.0 if a.quick else 300.0)
+    if a.quick:
+        a.controls = min(a.controls, 5)
+    a.budget = a.budget or (60.0 if a.quick else 600.0)
+    a.output = a.output or RESULTS_DIR / ("latest-quick.json" if a.quick else "latest.json")
+    return a
+
+
+def run(a) -> dict:
+    section: dict[str, Any] = {"benchmark": NAME, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                               "machine": machine_info(), "problem": PROBLEM,
+                               "settings": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(a).items()}}
+    t = time.perf_counter()
+    for name in SECTIONS:
+        if name in a.only:
+            globals()[f"run_{name}"](a, section)
+    section["targets"] = targets(section)
+    section["machine_after"] = machine_info()["load_average_1_5_15_min"]
+    section["total_benchmark_s"] = time.perf_counter() - t
+    return section
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    section = run(a)
+    print(table(section))
+    update_results(a.output, NAME, section)
+    print(f"\nresults: {a.output}")
+    return 0

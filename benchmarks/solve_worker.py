@@ -1,0 +1,169 @@
+"""Child process of the ``solve`` benchmark: one (problem, intervals, method) case.
+
+``python -m benchmarks.solve_worker --intervals N --method antig|opti|scipy
+[--variant NAME] [--repeats R] [--budget S] [--profile] --out FILE`` writes a JSON
+object to FILE: every repeat's times, iterations, objective, the re-simulated margin of
+the first solution, and this process's peak resident set size (MB). Run in its own
+process so that the peak memory belongs to this case alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from antig.model.dae import build_dae
+from antig.ocp.solve import (_commands_from_inputs, load_optimization_problem, margin,
+                             schedule_from_knots)
+from antig.ocp.transcription import build_transcription, effort_of, make_solver
+from antig.simulate import simulate
+
+from .common import peak_rss_mb
+from .fastpaths import VARIANTS, jit_hook
+
+#: re-simulation step of the margin check, s (as antig solve)
+RESIM_DT_S = 0.01
+
+
+def _setup(problem: str, intervals: int):
+    op = load_optimization_problem(problem, intervals)
+    prob, st = op.problem, op.settings
+    dae = build_dae(prob.model, "beat-averaged")
+    t0 = float(prob.profile.knots[0][0])
+    return op, prob, st, dae, t0, float(prob.t_end_s)
+
+
+def _guess_trajectories(dae, prob, kind: str):
+    """(x_of_t, z_of_t, command_of_t kPa) for an initial guess of the given kind."""
+    if kind == "rest":
+        xr, zr = np.asarray(dae.x_rest, float), np.asarray(dae.z_rest, float)
+        return (lambda t: xr), (lambda t: zr), (lambda t: 0.0)
+    suit = "standard" if kind == "standard" else "none"
+    r = simulate(dae, prob.profile, suit=suit, pressure_breathing=prob.pressure_breathing,
+                 t_end=prob.t_end_s, dt=RESIM_DT_S)
+    c = _commands_from_inputs(dae, prob.profile, suit, prob.pressure_breathing, r.t)[0]
+
+    def interp(arr):
+        return lambda t: np.array([np.interp(t, r.t, arr[:, i]) for i in range(arr.shape[1])])
+    return interp(r.x), interp(r.z), (lambda t: float(np.interp(t, r.t, c)))
+
+
+def resim_margin(dae, prob, st, t_knots, commands_kPa: dict) -> tuple[float, float]:
+    """Effort (kPa^2 s) and min margin (mmHg) of a schedule re-simulated at 0.01 s."""
+    sched = schedule_from_knots(np.asarray(t_knots), commands_kPa)
+    r = simulate(dae, prob.profile, suit=sched, pressure_breathing=prob.pressure_breathing,
+                 t_end=prob.t_end_s, dt=RESIM_DT_S)
+    m, _ = margin(r, st)
+    bl = list(commands_kPa)
+    eff = effort_of(r.t, np.vstack([np.interp(r.t, t_knots, commands_kPa[b]) for b in bl]))
+    return eff, m
+
+
+def run_antig(a) -> dict:
+    var = VARIANTS[a.variant]
+    op, prob, st, dae, t0, t_end = _setup(a.problem, a.intervals)
+    opts = dict(var.get("solver_options", {}))
+    if a.profile:
+        opts.update({"ipopt.print_level": 3, "ipopt.print_timing_statistics": "yes"})
+    hook = jit_hook if var.get("interval_hook") == "jit" else None
+    tg = time.perf_counter()
+    xg, zg, ug = _guess_trajectories(dae, prob, var.get("guess", "standard"))
+    guess_sim_s = time.perf_counter() - tg
+    reps, started = [], time.perf_counter()
+    out = {"method": "antig", "variant": a.variant, "intervals": a.intervals, "guess_sim_s": guess_sim_s}
+    for k in range(a.repeats):
+        c1 = time.process_time()
+        t1 = time.perf_counter()
+        tr = build_transcription(dae, prob.profile, st, t0, t_end, parallelization=var.get("parallelization", "serial"),
+                                 interval_hook=hook)
+        t2 = time.perf_counter()
+        S = make_solver(tr, options=opts)
+        t3 = time.perf_counter()
+        c3 = time.process_time()
+        w0 = tr.initial_guess(xg, zg, lambda t: [ug(t)] * len(tr.groups))
+        t4 = time.perf_counter()
+        c4 = time.process_time()
+        sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+        t5 = time.perf_counter()
+        c5 = time.process_time()
+        s = S.stats()
+        fe = {k2[len("t_wall_"):]: v for k2, v in s.items() if k2.startswith("t_wall_nlp") and v}
+        rep = {"transcription_s": t2 - t1, "solver_setup_s": t3 - t2, "build_s": t3 - t1,
+               "guess_s": t4 - t3, "solve_s": t5 - t4,
+               "build_cpu_s": c3 - c1, "solve_cpu_s": c5 - c4, "iterations": int(s.get("iter_count", -1)),
+               "return_status": s.get("return_status"), "success": bool(s.get("success")),
+               "objective_kPa2_s": float(sol["f"]) * tr.info["J_ref"],
+               "function_eval_s": float(sum(fe.values())), "function_eval_by_kind_s": fe,
+               "t_wall_total_s": float(s.get("t_wall_total", float("nan")))}
+        reps.append(rep)
+        if k == 0:
+            out.update(n_variables=tr.n_w, n_constraints=int(tr.lbg.size))
+            w = np.array(sol["x"]).ravel()
+            U = tr.commands_kPa(w)
+            cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(tr.groups) for b in grp}
+            eff, m = resim_margin(dae, prob, st, tr.t_grid, cmds)
+            out.update(resim_effort_kPa2_s=eff, resim_min_margin_mmHg=m)
+        if a.profile or time.perf_counter() - started > a.budget:
+            break
+    out["repeats"] = reps
+    return out
+
+
+def run_opti(a) -> dict:
+    from .baselines import opti_solve
+    op, prob, st, dae, t0, t_end = _setup(a.problem, a.intervals)
+    xg, zg, ug = _guess_trajectories(dae, prob, "standard")
+    reps, started, out = [], time.perf_counter(), {"method": "opti", "intervals": a.intervals}
+    for k in range(a.repeats):
+        r = opti_solve(dae, prob, st, t0, t_end, a.intervals, xg, zg, ug)
+        if k == 0:
+            eff, m = resim_margin(dae, prob, st, r.pop("t_knots"), r.pop("commands_kPa"))
+            out.update(resim_effort_kPa2_s=eff, resim_min_margin_mmHg=m, n_variables=r["n_variables"],
+                       n_constraints=r["n_constraints"])
+        else:
+            r.pop("t_knots"), r.pop("commands_kPa")
+        reps.append(r)
+        if time.perf_counter() - started > a.budget:
+            break
+    out["repeats"] = reps
+    return out
+
+
+def run_scipy(a) -> dict:
+    from .baselines import scipy_slsqp
+    op, prob, st, dae, t0, t_end = _setup(a.problem, a.intervals)
+    out = {"method": "scipy", "controls": a.controls}
+    out.update(scipy_slsqp(dae, prob, st, t0, t_end, a.controls, a.cap,
+                           target=json.loads(a.target) if a.target else None))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.solve_worker")
+    ap.add_argument("--problem", default="ror-7g-optimize")
+    ap.add_argument("--intervals", type=int, default=300)
+    ap.add_argument("--method", choices=["antig", "opti", "scipy"], default="antig")
+    ap.add_argument("--variant", choices=list(VARIANTS), default="default")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--budget", type=float, default=1e9, help="stop repeating after this many s")
+    ap.add_argument("--profile", action="store_true", help="one solve with IPOPT's timing statistics")
+    ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
+    ap.add_argument("--cap", type=float, default=300.0, help="scipy: wall-time cap, s")
+    ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
+    ap.add_argument("--out", type=Path, required=True)
+    a = ap.parse_args(argv)
+    run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy}[a.method]
+    out = run(a)
+    out["peak_rss_mb"] = peak_rss_mb()
+    a.out.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,43 @@
+"""Smoke test of the benchmark harness (``python -m benchmarks solve --quick``).
+
+It keeps the harness from rotting: the child-process worker, the antig default path, a
+fast-path variant, both baselines and the results file are exercised on a tiny problem
+(4 intervals, 1 repeat, a 10-s cap on the scipy baseline). The numbers themselves are
+not checked (they are measurements), only that they were measured and recorded.
+"""
+
+import json
+
+import pytest
+
+pytestmark = pytest.mark.slow  # ~1-2 min on 2 busy cores (several child processes)
+
+
+def test_solve_benchmark_quick_writes_results(tmp_path, capsys):
+    from benchmarks.solve import main
+
+    out = tmp_path / "latest.json"
+    rc = main(["--quick", "--sizes", "4", "--fast-size", "4", "--variants", "default,lbfgs",
+               "--only", "sizes,fastpaths,baselines,resolve,sensitivity,pulsatile",
+               "--scipy-cap", "10", "--controls", "3", "--output", str(out)])
+    assert rc == 0
+    data = json.loads(out.read_text())["benchmarks"]["solve"]
+    s = data["sizes"]["4"]["summary"]
+    assert s["status"] == "ok" and s["repeats_done"] == 1
+    assert s["solve_s_median"] > 0 and s["build_s_median"] > 0 and s["iterations_median"] > 0
+    # the child reports its own peak RSS: importing casadi alone takes > 50 MB
+    assert s["peak_rss_mb"] > 50
+    assert s["return_status"] == "Solve_Succeeded"
+    fp = data["fastpaths"]["variants"]
+    assert fp["default"]["summary"]["solve_cpu_s_median_over_default"] == pytest.approx(1.0)
+    assert fp["lbfgs"]["summary"]["iterations_median"] > 0
+    b = data["baselines"]
+    assert b["opti"]["summary"]["return_status"] == "Solve_Succeeded"
+    # same problem, same grid: Opti and antig find the same optimum (IPOPT tol 1e-6 on a
+    # problem scaled to O(1): objectives agree to well under 1 %)
+    assert b["opti"]["summary"]["objective_kPa2_s_median"] == pytest.approx(s["objective_kPa2_s_median"], rel=1e-2)
+    sc = b["scipy"]["summary"]
+    assert sc["status"] in ("reached", "cap", "converged", "failed") and sc["simulations"] >= 1
+    assert set(data["targets"]) == {"resolve_s", "first_solve_incl_build_s", "scipy_ratio", "solve_exponent",
+                                    "peak_rss_3000_mb"}
+    assert "intervals" in capsys.readouterr().out
