@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["VARIANTS", "jit_hook"]
+__all__ = ["VARIANTS", "HOOKS", "jit_hook"]
 
 #: flags for gcc when per-interval functions are compiled; -O1 compiles in a fraction of
 #: the -O2/-O3 time on expression-heavy code and runs nearly as fast
@@ -42,6 +42,9 @@ def jit_hook(F):
     ins = F.sx_in()
     return ca.Function(F.name(), ins, F.call(ins), F.name_in(), F.name_out(), opts)
 
+
+#: hooks by name (``interval_hook`` key of a variant)
+HOOKS = {"jit": jit_hook}
 
 #: name -> what changes (keys: description, solver_options, parallelization,
 #: interval_hook, guess)

@@ -1,4 +1,4 @@
-"""Benchmark: solve ``ror-7g-optimize`` (beat-averaged) with antig, its fast paths and baselines.
+"""Benchmark: solve ``problems/ror-7g.toml`` (beat-averaged) with antig, its fast paths and baselines.
 
 Sections (each case runs in its own child process, :mod:`benchmarks.solve_worker`, so
 that its peak memory is its own; all in the same run, so the ratios compare like with
@@ -37,7 +37,7 @@ from .common import (RESULTS_DIR, fit_exponent, fmt_s, grid_table, log, machine_
 from .fastpaths import VARIANTS
 
 NAME = "solve"
-PROBLEM = "ror-7g-optimize"
+PROBLEM = "ror-7g"
 WORKER = "benchmarks.solve_worker"
 SECTIONS = ["sizes", "fastpaths", "baselines", "profile", "resolve", "sensitivity", "pulsatile"]
 #: a first-time user's whole run: build + solve, and for compiled paths the compile
@@ -175,17 +175,45 @@ def _api(module: str, attr: str | None = None):
 
 
 def run_resolve(a, section):
-    cls = _api("antig.ocp", "ProtectionOCP") or _api("antig.ocp.solve", "ProtectionOCP")
-    section["resolve"] = ({"status": "missing", "reason": "no ProtectionOCP (parametric re-solve) API in "
-                                                          "antig.ocp yet (branch ocp)"} if cls is None else
-                          {"status": "todo", "reason": "ProtectionOCP exists; benchmark not written for its API"})
+    if _api("antig.ocp.solve", "ProtectionOCP") is None:
+        section["resolve"] = {"status": "missing", "reason": "no ProtectionOCP (parametric re-solve) API"}
+        return
+    log(f"[solve] resolve: ProtectionOCP, {a.fast_size} intervals, warm re-solves with changed A, B, profile ...")
+    w = _worker(["--problem", PROBLEM, "--intervals", str(a.fast_size), "--method", "resolve",
+                 "--repeats", str(max(a.repeats, 4))], a.timeout)
+    res = w.get("resolves", [])
+    e = {"status": w.get("status", "ok"), "raw": w}
+    if res:
+        e["solve_s_median"] = median([r["solve_time_s"] for r in res])
+        e["solve_cpu_s_median"] = median([r["solve_cpu_s"] for r in res])
+        e["call_s_median"] = median([r["call_s"] for r in res])
+        e["iterations_median"] = median([r["iterations"] for r in res])
+        e["first_solve_s"] = w["first"]["solve_time_s"]
+        e["reason"] = ("solve_s: IPOPT call of a warm re-solve; call_s adds the two baseline simulations "
+                       "and the re-simulation check of ProtectionOCP.solve")
+        log(f"[solve]   re-solve median {fmt_s(e['solve_s_median'])} (cpu {fmt_s(e['solve_cpu_s_median'])}), "
+            f"{e['iterations_median']} it; first solve {fmt_s(e['first_solve_s'])}")
+    section["resolve"] = e
 
 
 def run_sensitivity(a, section):
-    m = _api("antig.sensitivity")
-    section["sensitivity"] = ({"status": "missing", "reason": "no antig.sensitivity module yet (branch sens)"}
-                              if m is None else
-                              {"status": "todo", "reason": "antig.sensitivity exists; benchmark not written for it"})
+    if _api("antig.sensitivity.optimal", "optimal_sensitivity") is None:
+        section["sensitivity"] = {"status": "missing", "reason": "no antig.sensitivity.optimal_sensitivity"}
+        return
+    log(f"[solve] sensitivity: dJ*/dA, dJ*/dB (arteries), {a.fast_size} intervals ...")
+    w = _worker(["--problem", PROBLEM, "--intervals", str(a.fast_size), "--method", "sensitivity",
+                 "--repeats", str(min(a.repeats, 3)), "--budget", str(a.budget)], a.timeout)
+    reps = w.get("repeats", [])
+    e = {"status": w.get("status", "ok"), "raw": w}
+    for key in ("solve_s", "kkt_s", "kkt_build_s", "ratio_kkt_to_solve", "ratio_kkt_without_build_to_solve"):
+        vals = [r[key] for r in reps if key in r]
+        if vals:
+            e[f"{key}_median"] = median(vals)
+    if reps:
+        log(f"[solve]   sensitivities {fmt_s(e.get('kkt_s_median'))} = {e.get('ratio_kkt_to_solve_median', 0):.3g} "
+            f"of one solve ({fmt_s(e.get('solve_s_median'))}); without building the KKT functions "
+            f"{e.get('ratio_kkt_without_build_to_solve_median', 0):.3g}")
+    section["sensitivity"] = e
 
 
 def run_pulsatile(a, section):
@@ -265,6 +293,16 @@ def table(section) -> str:
                          f"reached antig's solution: {s.get('reached')}; best {s.get('best')}; "
                          f"ratio {s.get('ratio_time_to_target_over_antig') or ('>= %.3g' % s['ratio_lower_bound'] if s.get('ratio_lower_bound') else '-')}")
         lines.append("")
+    if section.get("resolve", {}).get("solve_s_median") is not None:
+        r = section["resolve"]
+        lines.append(f"re-solve (ProtectionOCP, warm start, changed A / B / profile): IPOPT {fmt_s(r['solve_s_median'])} "
+                     f"(cpu {fmt_s(r['solve_cpu_s_median'])}), {r['iterations_median']} it; whole call "
+                     f"{fmt_s(r['call_s_median'])}; first cold solve {fmt_s(r['first_solve_s'])}")
+    if section.get("sensitivity", {}).get("kkt_s_median") is not None:
+        e = section["sensitivity"]
+        lines.append(f"sensitivity (dJ*/dA, dJ*/dB of the arteries, post-optimal KKT): {fmt_s(e['kkt_s_median'])} = "
+                     f"{e['ratio_kkt_to_solve_median']:.3g} x one solve ({fmt_s(e['solve_s_median'])}); "
+                     f"without building its functions {e['ratio_kkt_without_build_to_solve_median']:.3g} x")
     for k in ("resolve", "sensitivity", "pulsatile"):
         if k in section and section[k].get("status") != "ok":
             lines.append(f"{k}: {section[k]['status']}: {section[k].get('reason')}")
@@ -294,6 +332,9 @@ def parse_args(argv=None):
                     help="per case: stop repeating after this many s (default 600; the runs done are recorded)")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per case: kill the child after this many s")
     ap.add_argument("--output", type=Path, default=None)
+    ap.add_argument("--merge", type=Path, nargs="+", default=None, metavar="FILE",
+                    help="combine the solve sections of results files written by runs of different "
+                         "--only sections (run side by side), recompute the targets, write --output")
     a = ap.parse_args(argv)
     a.repeats = a.repeats or (1 if a.quick else 5)
     a.sizes = [int(s) for s in (a.sizes or ("6,12" if a.quick else "100,300,1000,3000")).split(",")]
@@ -329,9 +370,27 @@ def run(a) -> dict:
     return section
 
 
+def merge(files) -> dict:
+    """One solve section from the solve sections of several results files."""
+    import json
+
+    section: dict[str, Any] = {}
+    parts = []
+    for f in files:
+        part = json.loads(Path(f).read_text())["benchmarks"][NAME]
+        parts.append({"file": str(f), "started": part["started"], "sections": part["settings"]["only"],
+                      "total_benchmark_s": part.get("total_benchmark_s")})
+        for k, v in part.items():
+            if k not in section or k in SECTIONS or k.startswith("solve_exponent"):
+                section[k] = v
+    section["merged_from"] = parts
+    section["targets"] = targets(section)
+    return section
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
-    section = run(a)
+    section = merge(a.merge) if a.merge else run(a)
     print(table(section))
     update_results(a.output, NAME, section)
     print(f"\nresults: {a.output}")

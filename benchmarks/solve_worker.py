@@ -25,7 +25,7 @@ from antig.ocp.transcription import build_transcription, effort_of, make_solver
 from antig.simulate import simulate
 
 from .common import peak_rss_mb
-from .fastpaths import VARIANTS, jit_hook
+from .fastpaths import HOOKS, VARIANTS
 
 #: re-simulation step of the margin check, s (as antig solve)
 RESIM_DT_S = 0.01
@@ -71,7 +71,7 @@ def run_antig(a) -> dict:
     opts = dict(var.get("solver_options", {}))
     if a.profile:
         opts.update({"ipopt.print_level": 3, "ipopt.print_timing_statistics": "yes"})
-    hook = jit_hook if var.get("interval_hook") == "jit" else None
+    hook = HOOKS[var["interval_hook"]] if var.get("interval_hook") else None
     tg = time.perf_counter()
     xg, zg, ug = _guess_trajectories(dae, prob, var.get("guess", "standard"))
     guess_sim_s = time.perf_counter() - tg
@@ -86,10 +86,12 @@ def run_antig(a) -> dict:
         S = make_solver(tr, options=opts)
         t3 = time.perf_counter()
         c3 = time.process_time()
-        w0 = tr.initial_guess(xg, zg, lambda t: [ug(t)] * len(tr.groups))
+        P = tr.parameter_vector()
+        lbg, ubg = tr.signal_bounds(st.min_mmHg, tr.active_mask())
+        w0 = tr.initial_guess(xg, zg, lambda t: [ug(t)] * len(tr.groups), P)
         t4 = time.perf_counter()
         c4 = time.process_time()
-        sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+        sol = S(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
         t5 = time.perf_counter()
         c5 = time.process_time()
         s = S.stats()
@@ -103,7 +105,7 @@ def run_antig(a) -> dict:
                "t_wall_total_s": float(s.get("t_wall_total", float("nan")))}
         reps.append(rep)
         if k == 0:
-            out.update(n_variables=tr.n_w, n_constraints=int(tr.lbg.size))
+            out.update(n_variables=tr.n_w, n_constraints=int(tr.n_g))
             w = np.array(sol["x"]).ravel()
             U = tr.commands_kPa(w)
             cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(tr.groups) for b in grp}
@@ -113,6 +115,59 @@ def run_antig(a) -> dict:
             break
     out["repeats"] = reps
     return out
+
+
+def run_resolve(a) -> dict:
+    """ProtectionOCP: build once, solve, then warm-started re-solves with changed A, B, profile."""
+    from antig.ocp.solve import ProtectionOCP
+    from antig.profiles import rapid_onset
+
+    op, prob, st, dae, t0, t_end = _setup(a.problem, a.intervals)
+    c0, t_b = time.process_time(), time.perf_counter()
+    ocp = ProtectionOCP(op)
+    out = {"method": "resolve", "intervals": a.intervals, "build_s": time.perf_counter() - t_b,
+           "build_cpu_s": time.process_time() - c0}
+    t_c = time.perf_counter()
+    r0 = ocp.solve()
+    out["first"] = {"call_s": time.perf_counter() - t_c, **{k: r0.solver[k] for k in
+                    ("solve_time_s", "solve_cpu_s", "iterations", "return_status")}, "status": r0.status}
+    # the arterial wall constants (strain-energy law W = B/2A [exp(A(I2-3)) - 1]); a 5 %
+    # change of every wall's A at once leaves the model without a resting state
+    pA, pB = "walls.arteries.A", "walls.arteries.B"
+    pv = dict(zip(ocp.dae.p_names, ocp.dae.p_values))
+    peak = float(max(prob.profile.knots[1]))
+    hold = max(1.0, float(t_end - t0) - 10.0)
+    variants = [("arteries A +3 %", {pA: pv[pA] * 1.03}, None),
+                ("arteries B +3 %", {pB: pv[pB] * 1.03}, None),
+                ("arteries A, B -3 %", {pA: pv[pA] * 0.97, pB: pv[pB] * 0.97}, None),
+                ("profile peak -0.5 G", None, rapid_onset(peak - 0.5, hold_s=min(hold, 15.0)))]
+    reps = []
+    for label, params, prof in variants[:max(1, a.repeats)]:
+        t_c = time.perf_counter()
+        r = ocp.solve(params=params, profile=prof, warm_start=r0)
+        reps.append({"change": label, "call_s": time.perf_counter() - t_c,
+                     **{k: r.solver[k] for k in ("solve_time_s", "solve_cpu_s", "iterations", "return_status")},
+                     "status": r.status, "min_margin_mmHg": r.min_margin_mmHg, "effort_kPa2_s": r.effort_kPa2_s})
+    out["resolves"] = reps
+    return out
+
+
+def run_sensitivity(a) -> dict:
+    """Post-optimal dJ*/dA and dJ*/dB of the arteries (antig.sensitivity) vs one solve."""
+    from antig.sensitivity.optimal import optimal_sensitivity
+
+    reps = []
+    for _ in range(a.repeats):
+        t = time.perf_counter()
+        sens = optimal_sensitivity(a.problem, params=["walls.arteries.A", "walls.arteries.B"],
+                                   intervals=a.intervals, fixed_schedule_margin=False)
+        reps.append({"call_s": time.perf_counter() - t,
+                     **{k: float(v) for k, v in sens.timing.items() if isinstance(v, (int, float))},
+                     "dJ": [float(x) for x in sens.dJ], "dJ_envelope": [float(x) for x in sens.dJ_envelope]})
+        if time.perf_counter() - t > a.budget:
+            break
+    return {"method": "sensitivity", "intervals": a.intervals, "parameters": ["walls.arteries.A", "walls.arteries.B"],
+            "repeats": reps}
 
 
 def run_opti(a) -> dict:
@@ -146,9 +201,9 @@ def run_scipy(a) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.solve_worker")
-    ap.add_argument("--problem", default="ror-7g-optimize")
+    ap.add_argument("--problem", default="ror-7g")
     ap.add_argument("--intervals", type=int, default=300)
-    ap.add_argument("--method", choices=["antig", "opti", "scipy"], default="antig")
+    ap.add_argument("--method", choices=["antig", "opti", "scipy", "resolve", "sensitivity"], default="antig")
     ap.add_argument("--variant", choices=list(VARIANTS), default="default")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--budget", type=float, default=1e9, help="stop repeating after this many s")
@@ -158,7 +213,8 @@ def main(argv=None) -> int:
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
-    run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy}[a.method]
+    run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
+           "sensitivity": run_sensitivity}[a.method]
     out = run(a)
     out["peak_rss_mb"] = peak_rss_mb()
     a.out.write_text(json.dumps(out, indent=1))
