@@ -135,13 +135,16 @@ class _Cap(Exception):
 
 
 def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> dict:
-    """SLSQP on piecewise-constant commands (M steps); stops at ``cap_s`` seconds.
+    """SLSQP on piecewise-constant commands (M steps); stops after ``cap_s`` s of CPU time.
 
     ``target`` = {"effort_kPa2_s", "min_margin_mmHg"}: the antig solution. The run is
     "reached" at the first simulated schedule with an effort at most the target's (plus
     0.1 %) and a margin (on a 0.01-s grid of its own simulation) at least the target's.
     """
-    started = time.perf_counter()
+    # the cap and the times are CPU time of this process (time.process_time): on a shared
+    # machine wall time measures the other processes as much as this one
+    started = time.process_time()
+    wall0 = time.perf_counter()
     deadline = started + cap_s
     if st.bladders != "shared":
         raise ValueError("the scipy baseline is written for one shared schedule")
@@ -205,7 +208,7 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
             cm = float(cv[i]) * kpa_to_mmhg
 
             def rhs(tt, xx):
-                if time.perf_counter() > deadline:
+                if time.process_time() > deadline:
                     raise _Cap()
                 xd, zz = zsolve(tt, xx, cm)
                 state["z"] = np.array(zz).ravel()
@@ -234,7 +237,7 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
         if len(cache) > 200:
             cache.clear()
         cache[key] = r
-        el = time.perf_counter() - started
+        el = time.process_time() - started
         history.append({"t_s": el, "effort_kPa2_s": r["effort"], "min_margin_mmHg": r["margin_fine"]})
         if target and reached["t"] is None and r["effort"] <= target["effort_kPa2_s"] * 1.001 \
                 and r["margin_fine"] >= target["min_margin_mmHg"]:
@@ -247,7 +250,7 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
     i_cmd = dae.index("u", f"suit_cmd_{list(dae.spec.suit.bladders)[0]}")
     mid = 0.5 * (grid[:-1] + grid[1:])
     c0 = np.clip(np.array(fstd.map(M)(mid))[i_cmd] / kpa_to_mmhg, 0, st.max_kPa)
-    setup_s = time.perf_counter() - started
+    setup_s = time.process_time() - started
     status = "converged"
     message = ""
     try:
@@ -261,11 +264,13 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
         simulate_schedule(res.x)
     except _Cap:
         status = "reached" if reached["t"] is not None else "cap"
-    wall = time.perf_counter() - started
+    cpu = time.process_time() - started
+    wall = time.perf_counter() - wall0
     feas = [h for h in history if h["min_margin_mmHg"] >= (target["min_margin_mmHg"] if target else -0.5)]
     best = min(feas, key=lambda h: h["effort_kPa2_s"]) if feas else \
         (max(history, key=lambda h: h["min_margin_mmHg"]) if history else None)
-    return {"status": status, "message": message, "wall_s": wall, "setup_s": setup_s, "cap_s": cap_s,
+    return {"status": status, "message": message, "cpu_s": cpu, "wall_s": wall, "setup_cpu_s": setup_s,
+            "cap_cpu_s": cap_s,
             "reached": reached["t"] is not None, "time_to_target_s": reached["t"],
             "best": best, "best_is_feasible": bool(feas), "target": target,
             "simulations": counters["simulations"], "iterations": counters["iterations"],

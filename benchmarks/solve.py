@@ -80,6 +80,8 @@ def run_sizes(a, section):
                      "--budget", str(a.budget)], a.timeout)
         s = _summary(w)
         out[str(N)] = {"summary": s, "raw": w}
+        section["sizes"] = out
+        _checkpoint(a, section)
         log(f"[solve]   {N}: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))} "
             f"(cpu {fmt_s(s.get('solve_cpu_s_median'))}), {s.get('iterations_median')} it, "
             f"{s.get('peak_rss_mb', 0):.0f} MB, {s['repeats_done']} runs, {s['status']}")
@@ -96,6 +98,8 @@ def run_fastpaths(a, section):
         w = _worker(["--problem", PROBLEM, "--intervals", str(a.fast_size), "--variant", v,
                      "--repeats", str(a.repeats), "--budget", str(a.budget)], a.timeout)
         out[v] = {"description": VARIANTS[v]["description"], "summary": _summary(w), "raw": w}
+        section["fastpaths"] = {"intervals": a.fast_size, "variants": out, "partial": True}
+        _checkpoint(a, section)
         s = out[v]["summary"]
         log(f"[solve]   {v}: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))}"
             f" (cpu {fmt_s(s.get('solve_cpu_s_median'))}), {s.get('iterations_median')} it, {s['status']}")
@@ -106,6 +110,11 @@ def run_fastpaths(a, section):
             if s.get(key) and ref.get(key):
                 s[f"{key}_over_default"] = s[key] / ref[key]
     section["fastpaths"] = {"intervals": a.fast_size, "variants": out}
+
+
+def _checkpoint(a, section):
+    """Write what is measured so far (a long run that is stopped keeps its results)."""
+    update_results(a.output, NAME, dict(section, targets=targets(section)))
 
 
 def _antig_at(section, N):
@@ -138,18 +147,21 @@ def run_baselines(a, section):
         target = None
         if ref.get("resim_effort_kPa2_s") is not None:
             target = {"effort_kPa2_s": ref["resim_effort_kPa2_s"], "min_margin_mmHg": ref["resim_min_margin_mmHg"]}
-        log(f"[solve] baselines: scipy SLSQP, {a.controls} controls, cap {a.scipy_cap:.0f} s ...")
+        log(f"[solve] baselines: scipy SLSQP, {a.controls} controls, cap {a.scipy_cap:.0f} s CPU ...")
         w = _worker(["--problem", PROBLEM, "--method", "scipy", "--controls", str(a.controls), "--cap",
                      str(a.scipy_cap)] + (["--target", json.dumps(target)] if target else []),
-                    a.scipy_cap + 600)
-        s = {k: w.get(k) for k in ("status", "reached", "time_to_target_s", "best", "best_is_feasible", "wall_s",
-                                   "simulations", "iterations", "controls", "cap_s", "peak_rss_mb", "message")}
-        t_antig = ref.get("total_median_s")
+                    20 * a.scipy_cap + 600)
+        s = {k: w.get(k) for k in ("status", "reached", "time_to_target_s", "best", "best_is_feasible", "cpu_s",
+                                   "wall_s", "simulations", "iterations", "controls", "cap_cpu_s", "peak_rss_mb",
+                                   "message")}
+        # CPU seconds on both sides (antig: build + solve of its default path)
+        t_antig = (ref.get("build_cpu_s_median") or 0) + (ref.get("solve_cpu_s_median") or 0)
+        s["antig_cpu_s"] = t_antig or None
         if t_antig:
             if s.get("reached"):
                 s["ratio_time_to_target_over_antig"] = s["time_to_target_s"] / t_antig
-            elif s.get("wall_s"):
-                s["ratio_lower_bound"] = s["wall_s"] / t_antig  # did not reach: at least this
+            elif s.get("cpu_s"):
+                s["ratio_lower_bound"] = s["cpu_s"] / t_antig  # did not reach: at least this
         out["scipy"] = {"summary": s, "history": w.get("history"), "raw_status": w.get("status")}
         log(f"[solve]   scipy: {s.get('status')}, reached={s.get('reached')}, best {s.get('best')}")
     section["baselines"] = out
@@ -237,8 +249,9 @@ def targets(section) -> dict:
                      "note": note}
     rs = section.get("resolve", {})
     put("resolve_s", rs.get("solve_s_median"), TARGETS["resolve_s"], note=rs.get("reason", ""))
+    cpu = (ref.get("build_cpu_s_median", 0) + ref.get("solve_cpu_s_median", 0)) if ref else None
     put("first_solve_incl_build_s", ref.get("first_run_s") if ref else None, TARGETS["first_solve_incl_build_s"],
-        note="build + solve of the first repeat, default path, wall time")
+        note=f"build + solve of the first repeat, default path, wall time (CPU {cpu})")
     sc = section.get("baselines", {}).get("scipy", {}).get("summary", {})
     r = sc.get("ratio_time_to_target_over_antig") or sc.get("ratio_lower_bound")
     put("scipy_ratio", r, TARGETS["scipy_ratio"], lower_is_better=False,
@@ -289,7 +302,8 @@ def table(section) -> str:
                          f"{s.get('return_status')}; time / antig = {s.get('time_over_antig', float('nan')):.3g}")
         if "scipy" in b:
             s = b["scipy"]["summary"]
-            lines.append(f"scipy SLSQP baseline ({s.get('controls')} controls, cap {s.get('cap_s')} s): {s.get('status')}, "
+            lines.append(f"scipy SLSQP baseline ({s.get('controls')} controls, cap {s.get('cap_cpu_s')} s CPU, "
+                         f"{fmt_s(s.get('cpu_s'))} CPU used; antig {fmt_s(s.get('antig_cpu_s'))} CPU): {s.get('status')}, "
                          f"reached antig's solution: {s.get('reached')}; best {s.get('best')}; "
                          f"ratio {s.get('ratio_time_to_target_over_antig') or ('>= %.3g' % s['ratio_lower_bound'] if s.get('ratio_lower_bound') else '-')}")
         lines.append("")
@@ -327,7 +341,7 @@ def parse_args(argv=None):
     ap.add_argument("--baselines", default="opti,scipy")
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"sections: {','.join(SECTIONS)}")
     ap.add_argument("--controls", type=int, default=25, help="scipy baseline: piecewise-constant controls")
-    ap.add_argument("--scipy-cap", type=float, default=None, help="scipy baseline wall-time cap, s (300)")
+    ap.add_argument("--scipy-cap", type=float, default=None, help="scipy baseline CPU-time cap, s (300)")
     ap.add_argument("--budget", type=float, default=None,
                     help="per case: stop repeating after this many s (default 600; the runs done are recorded)")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per case: kill the child after this many s")
@@ -364,6 +378,7 @@ def run(a) -> dict:
     for name in SECTIONS:
         if name in a.only:
             globals()[f"run_{name}"](a, section)
+            _checkpoint(a, section)
     section["targets"] = targets(section)
     section["machine_after"] = machine_info()["load_average_1_5_15_min"]
     section["total_benchmark_s"] = time.perf_counter() - t

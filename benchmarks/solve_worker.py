@@ -209,7 +209,7 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=float, default=1e9, help="stop repeating after this many s")
     ap.add_argument("--profile", action="store_true", help="one solve with IPOPT's timing statistics")
     ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
-    ap.add_argument("--cap", type=float, default=300.0, help="scipy: wall-time cap, s")
+    ap.add_argument("--cap", type=float, default=300.0, help="scipy: CPU-time cap, s")
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
