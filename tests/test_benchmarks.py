@@ -2,7 +2,7 @@
 
 It keeps the harness from rotting: the child-process worker, the antig default path, a
 fast-path variant, both baselines and the results file are exercised on a tiny problem
-(4 intervals, 1 repeat, a 10-s cap on the scipy baseline). The numbers themselves are
+(4 intervals, 1 repeat, a 30-s CPU cap on the scipy baseline). The numbers themselves are
 not checked (they are measurements), only that they were measured and recorded.
 """
 
@@ -19,7 +19,7 @@ def test_solve_benchmark_quick_writes_results(tmp_path, capsys):
     out = tmp_path / "latest.json"
     rc = main(["--quick", "--sizes", "4", "--fast-size", "4", "--variants", "default,lbfgs",
                "--only", "sizes,fastpaths,baselines,resolve,sensitivity,pulsatile",
-               "--scipy-cap", "10", "--controls", "3", "--output", str(out)])
+               "--scipy-cap", "30", "--controls", "3", "--output", str(out)])
     assert rc == 0
     data = json.loads(out.read_text())["benchmarks"]["solve"]
     s = data["sizes"]["4"]["summary"]
