@@ -9,6 +9,7 @@ prints a table and records its raw numbers in ``benchmarks/results/latest.json``
 BENCHMARKS = {
     "simulate": "benchmarks.simulate",
     "sensitivity": "benchmarks.sensitivity",
+    "solve": "benchmarks.solve",
 }
 
 __all__ = ["BENCHMARKS"]

@@ -341,8 +341,14 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
               elastic: bool = False, e_as_decision: bool = False,
               e_bounds: tuple[float, float] = (-np.inf, np.inf), threshold: float = 0.0,
               active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4,
-              t_grid: np.ndarray | None = None, shooting: bool = False) -> Transcription:
+              t_grid: np.ndarray | None = None, shooting: bool = False,
+              parallelization: str = "serial", interval_hook=None) -> Transcription:
     """Radau collocation NLP of a generic :class:`StageModel` (see the module notes).
+
+    ``parallelization`` (the ``Function.map`` mode over the intervals: "serial",
+    "unroll", "thread", "openmp") and ``interval_hook`` (``F -> Function`` replacing the
+    per-interval SX function before it is mapped, e.g. by a compiled equivalent with the
+    same signature and values) are speed hooks for the benchmarks.
 
     Parameters
     ----------
@@ -482,6 +488,8 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
     F_int = ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, hs, Ps],
                         [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
+    if interval_hook is not None:
+        F_int = interval_hook(F_int)
     F_eff = ca.Function("interval_effort", [ua, ub, hs], [eff]).map(N, "serial")
     if shooting:
         # stage values V = (X_1..X_d, Z_1..Z_d) (scaled) solved from the collocation
@@ -503,7 +511,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         V0 = ca.vertcat(ca.repmat(XN, d, 1), ca.repmat(ca.DM(z_guess), d, N))
         step_map = step.map(N, "serial")
     else:
-        F_map = F_int.map(N, "serial")
+        F_map = F_int.map(N, parallelization)
         Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
         Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
     UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
@@ -666,7 +674,8 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
 def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSettings,
                         t0: float, t_end: float, elastic: bool = False,
                         elastic_effort_weight: float = 1e-4, g_as_decision: bool = False,
-                        g_bounds: tuple[float, float] = (-3.0, 12.0)) -> Transcription:
+                        g_bounds: tuple[float, float] = (-3.0, 12.0), parallelization: str = "serial",
+                        interval_hook=None) -> Transcription:
     """Build the parametric collocation NLP of a suit-schedule problem (module notes).
 
     Parameters
@@ -684,6 +693,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     g_as_decision : bool
         G at the collocation points becomes a decision (``tr.ix_e``, symbol ``tr.E``),
         bounded by ``g_bounds``; the hook for maneuver-limit problems.
+    parallelization, interval_hook
+        Speed hooks for the benchmarks, passed to :func:`collocate`.
 
     Returns
     -------
@@ -720,7 +731,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
                    smoothness=settings.smoothness, elastic=elastic, e_as_decision=g_as_decision,
                    e_bounds=g_bounds, threshold=settings.min_mmHg, active=active,
                    elastic_effort_weight=elastic_effort_weight, t_grid=t_grid,
-                   shooting=settings.transcription == "multiple-shooting")
+                   shooting=settings.transcription == "multiple-shooting",
+                   parallelization=parallelization, interval_hook=interval_hook)
     tr.dae, tr.profile, tr.settings, tr.groups = dae, profile, settings, groups
     tr.info["J_ref"] = tr.J_ref
     return tr
@@ -740,12 +752,13 @@ def linear_solver() -> str:
 
 
 def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = False,
-                linear: str | None = None, progress=None) -> ca.Function:
+                linear: str | None = None, progress=None, options: dict | None = None) -> ca.Function:
     """IPOPT (exact Hessian; MUMPS unless HSL is installed) on the parametric NLP.
 
     With ``warm_start`` IPOPT starts from the given primal AND dual point
     (``warm_start_init_point``) with small bound pushes: re-solves after a parameter or
-    profile change.
+    profile change. ``options`` (nlpsol options, e.g. ``{"expand": True}``) override
+    the defaults; a speed hook for the benchmarks.
     """
     opts = {
         "ipopt.linear_solver": linear or linear_solver(),
@@ -767,4 +780,5 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
     if progress is not None:
         opts["iteration_callback"] = progress
+    opts.update(options or {})
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)
