@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 import sys
 from pathlib import Path
 
@@ -19,8 +20,9 @@ EXIT_ERROR = 1
 EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
 
-_EPILOG = """examples:
+_EPILOG = """Examples:
   antig simulate problems/ror-7g.toml --out out/ror-7g   simulate a problem
+  antig solve problems/ror-7g-optimize.toml --out out/solve   optimise the suit schedule
   antig validate                    the model against published physiology
   antig walls                       the seed aorta's wall law at stretch 1.1, 1.2, 1.5, 2.0
   antig walls --stretch 1.3 1.45    other stretches
@@ -124,6 +126,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return {"optimal": EXIT_OK, "infeasible": EXIT_INFEASIBLE}.get(res.status, EXIT_ERROR)
 
 
+def _para(text: str) -> str:
+    """A help description wrapped to 88 columns (the epilogs keep their own layout)."""
+    return textwrap.fill(text, 88)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``antig`` command (all subcommands).
 
@@ -133,10 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     """
     parser = argparse.ArgumentParser(
         prog="antig",
-        description=(
+        description=_para((
             "antig: physics-based design of anti-G protection (suit pressure schedules "
             "that keep eye- and brain-level blood pressure above threshold under +Gz)."
-        ),
+        )),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -146,12 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
     walls = sub.add_parser(
         "walls",
         help="print the seed aorta's thick-walled tube law (pressure, distensibility, PWV)",
-        description=(
+        description=_para((
             "Transmural pressure, area distensibility and Bramwell-Hill pulse-wave speed of "
             "the seed's ascending aorta (r = 1.47 cm, h = 0.164 cm, A = 0.8) at the given "
             "stretches, with B = 11.35e4 read as printed (dyn/cm^2) and as N/m^2."
-        ),
-        epilog="example:\n  antig walls --stretch 1.1 1.2 1.5 2.0\n",
+        )),
+        epilog="Examples:\n  antig walls --stretch 1.1 1.2 1.5 2.0\n  antig walls --stretch 1.45 --json\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     walls.add_argument(
@@ -162,76 +169,92 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="R1/r1",
         help="inner circumferential stretches to tabulate (default: 1.1 1.2 1.5 2.0)",
     )
-    walls.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    walls.add_argument("--json", action="store_true",
+                       help="print the same rows as a JSON list (one object per stretch) instead of a table")
     walls.set_defaults(func=_cmd_walls)
 
     sim = sub.add_parser(
         "simulate",
         help="simulate a problem (G profile, suit) and write trajectory, summary and plot",
-        description=(
+        description=_para((
             "Simulate the circulation model of PROBLEM.toml through its G profile from the "
             "computed 1-G resting state. Writes DIR/trajectory.csv (t_s, gz, then every output "
             "with its unit in the column name), DIR/summary.json (min_p_eye_mmHg, "
             "t_min_p_eye_s, max_hr_per_min, min_co_L_per_min, ...) and DIR/simulation.png."
-        ),
+        )),
         epilog=(
-            "examples:\n"
+            "Examples:\n"
             "  antig simulate problems/ror-7g.toml --out out/ror-7g\n"
             "  antig simulate problems/sacm.toml --out out/sacm-nosuit --suit none\n"
             "  antig simulate problems/ror-7g.toml --out out/opt --suit out/solve/schedule.csv\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sim.add_argument("problem", metavar="PROBLEM.toml", help="problem file (or a bundled problem name)")
-    sim.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    sim.add_argument("problem", metavar="PROBLEM.toml",
+                     help="problem file (format: docs/problem-file.md), or the name of a bundled "
+                     "problem such as ror-7g")
+    sim.add_argument("--out", required=True, metavar="DIR",
+                     help="output directory (created if missing; files in it are replaced)")
     sim.add_argument(
         "--suit", metavar="none|standard|FILE.csv", default=None,
         help="override the problem's suit: none, the standard G-valve, or a schedule CSV "
         "(t_s, suit_<bladder>_kPa columns, the format optimal schedules are exported in)",
     )
     sim.add_argument("--fidelity", choices=["beat-averaged", "pulsatile"], default=None,
-                     help="override the problem's model fidelity")
+                     help="override the problem's model fidelity: beat-averaged (cycle means, "
+                     "fast) or pulsatile (every heart beat resolved, output step <= 5 ms)")
     sim.set_defaults(func=_cmd_simulate)
 
     solve = sub.add_parser(
         "solve",
         help="optimise the suit pressure schedule of a problem (least effort, pressure kept up)",
-        description=(
+        description=_para((
             "Find the suit command schedule of PROBLEM.toml ([suit] schedule = \"optimize\", "
             "[constraint], [objective], [solver]) that keeps the constrained pressure above its "
             "threshold at least effort (Radau collocation, IPOPT), re-simulate it and compare "
             "with no suit and the standard G-valve. Writes DIR/schedule.csv, result.json, "
             "valve_table.csv, simulate.toml and solution.png. Exit 0 optimal, 3 infeasible "
             "(smallest violation reported, files written), 2 bad input."
-        ),
+        )),
         epilog=(
-            "examples:\n"
+            "Examples:\n"
             "  antig solve problems/ror-7g-optimize.toml --out out/solve\n"
             "  antig solve problems/ror-7g-optimize.toml --out out/solve --intervals 60 --verbose\n"
             "  antig simulate out/solve/simulate.toml --out out/check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    solve.add_argument("problem", metavar="PROBLEM.toml", help="optimisation problem file")
-    solve.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    solve.add_argument("problem", metavar="PROBLEM.toml",
+                       help="optimisation problem file with [suit] schedule = \"optimize\" "
+                       "(format: docs/problem-file.md), or a bundled problem name")
+    solve.add_argument("--out", required=True, metavar="DIR",
+                       help="output directory (created if missing; files in it are replaced)")
     solve.add_argument("--intervals", type=int, default=None, metavar="N",
-                       help="collocation intervals (default: the file's [solver] intervals)")
-    solve.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
+                       help="collocation intervals over the run (default: the file's [solver] "
+                       "intervals); fewer solve faster, more resolve the schedule finer")
+    solve.add_argument("--verbose", action="store_true",
+                       help="print progress (baselines, back-off, re-simulation) and IPOPT's iteration log")
     solve.set_defaults(func=_cmd_solve)
 
     val = sub.add_parser(
         "validate",
         help="compare the model with published physiology (rest, hydrostatics, G tolerance, reflex)",
-        description=(
+        description=_para((
             "Simulate the standard tests and print a table: quantity, model value, published "
             "value and range, pass/fail, source. Nothing is tuned per row."
-        ),
-        epilog="examples:\n  antig validate\n  antig validate --model models/my-model.toml --out out/validation\n",
+        )),
+        epilog="Examples:\n  antig validate\n  antig validate --model models/my-model.toml --out out/validation\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    val.add_argument("--model", default="reference-adult", help="model name or file (default reference-adult)")
-    val.add_argument("--fidelity", choices=["beat-averaged", "pulsatile"], default="beat-averaged")
-    val.add_argument("--out", metavar="DIR", default=None, help="also write validation.json and validation.png")
+    val.add_argument("--model", default="reference-adult", metavar="NAME|FILE.toml",
+                     help="bundled model name or model file (format: docs/model-file.md; "
+                     "default reference-adult)")
+    val.add_argument("--fidelity", choices=["beat-averaged", "pulsatile"], default="beat-averaged",
+                     help="model fidelity: beat-averaged (default, seconds) or pulsatile "
+                     "(every beat resolved, minutes)")
+    val.add_argument("--out", metavar="DIR", default=None,
+                     help="also write DIR/validation.json (the rows) and DIR/validation.png "
+                     "(model vs published ranges)")
     val.set_defaults(func=_cmd_validate)
     return parser
 

@@ -22,9 +22,9 @@ def test_version_and_help():
     out = run("--version")
     assert out.returncode == 0 and out.stdout.strip() == f"antig {__version__}"
     out = run("--help")
-    assert out.returncode == 0 and "walls" in out.stdout and "example" in out.stdout
+    assert out.returncode == 0 and "walls" in out.stdout and "example" in out.stdout.lower()
     out = run("walls", "--help")
-    assert out.returncode == 0 and "--stretch" in out.stdout and "example" in out.stdout
+    assert out.returncode == 0 and "--stretch" in out.stdout and "example" in out.stdout.lower()
 
 
 def _seed_aorta_mmHg(lam, B):
