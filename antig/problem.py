@@ -92,7 +92,24 @@ class Problem:
 
 
 def problem_path(name_or_path: str | Path) -> Path:
-    """Resolve a problem name (``"ror-7g"``) or a path to a problem file."""
+    """Resolve a problem name (``"ror-7g"``) or a path to a problem file.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        An existing file, or the name of a bundled problem (``problems/NAME.toml``,
+        with or without ``.toml``).
+
+    Returns
+    -------
+    Path
+        The problem file.
+
+    Raises
+    ------
+    ProblemFileError
+        If neither exists; the message lists the bundled problems.
+    """
     p = Path(name_or_path)
     if p.exists():
         return p

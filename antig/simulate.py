@@ -48,7 +48,21 @@ _UNIT_TAGS = {
 
 
 def column_name(name: str, unit: str) -> str:
-    """Trajectory column for output ``name`` in ``unit`` (``p_eye`` -> ``p_eye_mmHg``)."""
+    """Trajectory column for output ``name`` in ``unit`` (``p_eye`` -> ``p_eye_mmHg``).
+
+    Parameters
+    ----------
+    name : str
+        Output name, e.g. ``"p_eye"``, ``"hr"``, ``"suit_abdomen"``.
+    unit : str
+        Its unit as in ``CirculationDAE.output_units`` (``"mmHg"``, ``"1/min"``,
+        ``"L/min"``, ``"mL"``, ``"kPa"``, ...).
+
+    Returns
+    -------
+    str
+        The column name with the unit tag (``"hr_per_min"``; ``"gz"`` has none).
+    """
     tag = _UNIT_TAGS[unit]
     return f"{name}_{tag}" if tag else name
 
@@ -323,13 +337,19 @@ def simulate(
     profile : GProfile
         G(t); the simulation starts at the profile's first knot.
     suit : {"none", "standard"} or SuitSchedule
+        Bladder commands: none, the standard G-valve (1.5 psi/G from 1.5 G, at most
+        10 psi) or a schedule (pressures in mmHg inside, read from kPa CSVs by
+        :func:`read_suit_csv`).
     pressure_breathing : bool
+        Pressure breathing for G (mask pressure in mmHg, from the model file's suit
+        section) on or off.
     t_end : float, optional
         End time, s (default: the profile's last knot + 5 s).
     dt : float
         Output grid step, s (pulsatile runs need <= 0.01 s to resolve beats).
     rtol, atol : float
-        Integrator tolerances (volumes in mL, pressures in mmHg).
+        Integrator tolerances, relative and absolute (states in model units: volumes in
+        mL, flows in mL/s, pressures in mmHg).
     x0 : numpy.ndarray, optional
         Initial state (default: the resting state).
     p : numpy.ndarray, optional
@@ -341,6 +361,14 @@ def simulate(
     Returns
     -------
     SimulationResult
+        Outputs on the grid t0, t0 + dt, ..., t_end (s): pressures in mmHg, heart rate in
+        1/min, cardiac output in L/min, volumes in mL, flows in mL/s, G in G
+        (``result.units`` names each).
+
+    Raises
+    ------
+    ValueError
+        If ``t_end`` is not after the profile start or ``dt`` is not positive.
     """
     t0 = float(profile.knots[0][0])
     t_end = float(profile.duration + 5.0) if t_end is None else float(t_end)

@@ -48,7 +48,23 @@ VISION_BUFFER_S = 4.0
 
 
 def longest_violation(t, y, criterion) -> float:
-    """Longest continuous time (s) for which ``y < criterion`` on the grid ``t``."""
+    """Longest continuous time (s) for which ``y < criterion`` on the grid ``t``.
+
+    Parameters
+    ----------
+    t : array_like
+        Time grid, s (increasing).
+    y : array_like
+        The signal on ``t``, e.g. eye-level systolic pressure in mmHg.
+    criterion : float
+        Threshold in the unit of ``y`` (mmHg for pressures).
+
+    Returns
+    -------
+    float
+        The longest run of consecutive grid points below the criterion, s, measured
+        from its first to its last point (0 if ``y`` never falls below).
+    """
     below = np.asarray(y) < criterion
     longest, start = 0.0, None
     for k, b in enumerate(below):
@@ -243,7 +259,18 @@ def validation_table(dae: CirculationDAE) -> list[ValidationRow]:
 
 
 def format_table(rows: list[ValidationRow]) -> str:
-    """Plain-text validation table: quantity, model, published (range), unit, pass, source."""
+    """Plain-text validation table: quantity, model, published (range), unit, pass, source.
+
+    Parameters
+    ----------
+    rows : list of ValidationRow
+        As :func:`validation_table` returns them (each value in its row's unit).
+
+    Returns
+    -------
+    str
+        One line per row and a last line counting the rows within the published range.
+    """
     w = max(len(r.quantity) for r in rows)
     lines = [f"{'quantity':<{w}}  {'model':>8}  {'published':>9}  {'range':>13}  {'unit':<7} {'':4}  source / note"]
     for r in rows:

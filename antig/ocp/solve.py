@@ -258,11 +258,24 @@ def margin(res: SimulationResult, st: OCPSettings) -> tuple[float, float]:
 def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool = False) -> OptimizationResult:
     """Solve an optimisation problem file (or a loaded :class:`OptimizationProblem`).
 
+    Parameters
+    ----------
+    path_or_problem : str, Path or OptimizationProblem
+        A problem file with ``[suit] schedule = "optimize"``, a bundled problem name
+        (``"ror-7g-optimize"``) or a loaded problem.
+    intervals : int, optional
+        Collocation intervals over the run (default: the file's ``[solver] intervals``).
+    verbose : bool
+        Print progress and IPOPT's log.
+
     Returns
     -------
     OptimizationResult
-        Never raises for an infeasible problem: status "infeasible" with the smallest
-        achievable peak violation in ``violation``.
+        Bladder commands in kPa at ``t_knots`` (s); effort in kPa^2 s; margins (signal
+        minus threshold) in mmHg at times in s, from the re-simulation at 0.01 s; the
+        baselines (no suit, standard valve) likewise. Never raises for an infeasible
+        problem: status "infeasible" with the smallest achievable peak violation (mmHg)
+        in ``violation``.
     """
     say = print if verbose else (lambda *a, **k: None)
     op = path_or_problem if isinstance(path_or_problem, OptimizationProblem) else \
