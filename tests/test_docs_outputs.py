@@ -42,7 +42,9 @@ def _documented(text: str, dotted: str, leaf: str, bladders) -> bool:
     parents = dotted.split(".")[:-1]
     return any(f"`{c}`" in text for c in {dotted, generic}) or \
         (not parents and f"`{leaf}`" in text) or \
-        (bool(parents) and f"`{'.'.join(parents)}" in text and f"`{leaf}`" in text)
+        (bool(parents) and f"`{'.'.join(parents)}" in text and f"`{leaf}`" in text) or \
+        (len(parents) >= 2 and re.search(  # documented for a sibling with the same fields
+            rf"`{re.escape('.'.join(parents[:-1]))}\.[a-z_]+\.{re.escape(leaf)}`", text) is not None)
 
 
 def test_simulate_outputs_are_documented(dae, tmp_path):
@@ -84,5 +86,5 @@ def test_solve_outputs_are_documented(tmp_path):
     result = json.loads(files["result"].read_text())
     undocumented = [d for d, leaf in _keys(result) if not _documented(text, d, leaf, bladders)]
     assert not undocumented, f"result.json keys not in docs/outputs.md: {undocumented}"
-    for name in ("schedule.csv", "valve_table.csv", "result.json", "simulate.toml", "solution.png"):
-        assert f"### {name}" in text
+    for path in files.values():  # every file written is named in the section
+        assert f"`{Path(path).name}`" in text, Path(path).name
