@@ -16,9 +16,32 @@ NOTEBOOKS_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOKS_DIR.glob("*.ipynb"))
 # per cell; the slowest cell (an optimal-control solve) takes ~1 min on 2 shared cores
 CELL_TIMEOUT_S = 900
-# the notebooks the issue asks for that exist now (03 and 04 follow the sensitivity and
-# maneuver APIs); listing them makes a deleted or renamed notebook fail loudly
-REQUIRED = {"01-simulate-g-profiles.ipynb", "02-optimal-suit-schedule.ipynb", "05-validation.ipynb"}
+# the notebooks the issue asks for; listing them makes a deleted or renamed one fail loudly
+REQUIRED = {"01-simulate-g-profiles.ipynb", "02-optimal-suit-schedule.ipynb",
+            "03-sensitivity-to-A-and-B.ipynb", "04-maneuver-limits.ipynb", "05-validation.ipynb"}
+ROOT = NOTEBOOKS_DIR.parent
+
+
+def _missing_requirements(nb: dict) -> list[str]:
+    """What a notebook needs (metadata antig.requires: modules or repository files) and lacks.
+
+    Notebooks 03 and 04 were written against the sensitivity and maneuver branches; until
+    those are merged their execution is skipped with this reason (and then runs).
+    """
+    import importlib.util
+
+    missing = []
+    for req in nb.get("metadata", {}).get("antig", {}).get("requires", []):
+        if "/" in req:
+            ok = (ROOT / req).exists()
+        else:
+            try:
+                ok = importlib.util.find_spec(req) is not None
+            except ModuleNotFoundError:
+                ok = False
+        if not ok:
+            missing.append(req)
+    return missing
 
 
 def test_required_notebooks_exist():
@@ -46,9 +69,12 @@ def test_notebook_uses_only_the_public_api(path):
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_runs_top_to_bottom(path, tmp_path):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
+    import nbclient  # the test extra installs them: a missing one is an error, not a skip
+    import nbformat
     nb = nbformat.read(path, as_version=4)
+    missing = _missing_requirements(nb)
+    if missing:
+        pytest.skip(f"{path.name} needs {', '.join(missing)} (not merged yet)")
     client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT_S, kernel_name="python3",
                                      resources={"metadata": {"path": str(NOTEBOOKS_DIR)}})
     client.execute()  # raises CellExecutionError naming the cell on any failure
