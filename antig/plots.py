@@ -41,7 +41,7 @@ from matplotlib.patches import Patch
 
 from . import units
 
-__all__ = ["plot_simulation", "plot_validation", "save_figure", "PANELS"]
+__all__ = ["plot_simulation", "plot_validation", "plot_connection_diagram", "save_figure", "PANELS"]
 
 #: Labels of the five stacked panels of :func:`plot_simulation`, top to bottom.
 PANELS = ("gz", "suit", "arterial", "hr", "volume")
@@ -524,6 +524,104 @@ def plot_validation(
     if title:
         n_pass = sum(bool(r.get("passed")) for r in rows)
         fig.suptitle(f"{title} ({n_pass}/{n_rows} within range)", fontsize=11)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+# --- the model's compartments and connections --------------------------------------------
+_KIND_COLUMN = {"artery": 0.0, "pulmonary": 1.0, "vein": 2.0}
+_LAW_STYLE = {"linear": ("-", "#404040"), "valve": ("--", "#0571b0"), "casson": (":", "#ca0020")}
+
+
+def plot_connection_diagram(spec, path: str | os.PathLike | None = None) -> Figure:
+    """The compartments and connections of a model, drawn at their heights (the docs' figure).
+
+    Arteries stand in the left column, veins in the right one, the pulmonary compartment and
+    the left ventricle in the middle; each box sits at the compartment's height above the
+    aortic valve (cm, along the body axis), so the hydrostatic columns can be read off the
+    vertical axis. Arrows are connections, styled by flow law (linear resistance, venous
+    valve, Casson microcirculation); thick arrows are the heart. The regions the suit's
+    bladders squeeze (abdomen, thigh, calf) are shaded.
+
+    Parameters
+    ----------
+    spec : antig.model.spec.ModelSpec
+        The model (``load_model("reference-adult")``).
+    path : str or os.PathLike, optional
+        Write the figure there as a PNG (see :func:`save_figure`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One text box per compartment plus the ventricle (``gid`` = the name) and one arrow
+        per connection and heart valve (``gid`` = ``"conn:<name>"``).
+    """
+    fig = _new_figure((9.0, 8.5))
+    ax = fig.add_subplot()
+    pos = {}
+    for n, c in spec.compartments.items():
+        pos[n] = (_KIND_COLUMN.get(c.kind, 1.0), float(c.height))
+    # boxes closer than 6 cm in one column are moved towards the middle, alternately
+    for col in set(x for x, _ in pos.values()):
+        placed = []
+        for n in sorted((n for n, (x, _) in pos.items() if x == col), key=lambda n: -pos[n][1]):
+            x, y = pos[n]
+            if placed and abs(placed[-1][1] - y) < 6.0 and placed[-1][0] == col:
+                x = col + (0.45 if col < 1 else -0.45)
+            pos[n] = (x, y)
+            placed.append((x, y))
+    lv_h = max(float(spec.compartments[spec.left_heart.target].height), 0.0) + 8.0
+    pos["lv"] = (1.0, lv_h)
+    regions = {}
+    for c in spec.compartments.values():
+        if c.region in ("abdomen", "thigh", "calf"):
+            regions.setdefault(c.region, []).append(float(c.height))
+    for i, (reg, hs) in enumerate(sorted(regions.items(), key=lambda r: -max(r[1]))):
+        ax.axhspan(min(hs) - 4, max(hs) + 4, color=_BLADDER_COLORS[i % len(_BLADDER_COLORS)], alpha=0.08)
+        ax.text(2.75, max(hs) + 3, f"{reg} bladder", fontsize=8, ha="right", va="top",
+                color=_BLADDER_COLORS[i % len(_BLADDER_COLORS)])
+
+    def arrow(a, b, gid, style="-", color="#404040", lw=1.0, label=None):
+        (x0, y0), (x1, y1) = pos[a], pos[b]
+        rad = 0.0 if x0 != x1 else (0.35 if x0 < 1 else -0.35)
+        ann = ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
+                          arrowprops=dict(arrowstyle="-|>", linestyle=style, color=color, lw=lw,
+                                          shrinkA=14, shrinkB=14, connectionstyle=f"arc3,rad={rad}"))
+        ann.set_gid(gid)
+        if label:
+            ax.text((x0 + x1) / 2 + (0.12 if x0 == x1 else 0.0), (y0 + y1) / 2, label, fontsize=6.5,
+                    color=color, ha="center", va="center",
+                    bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.8))
+
+    for k, c in spec.connections.items():
+        style, color = _LAW_STYLE.get(c.law, ("-", "#404040"))
+        arrow(c.source, c.target, f"conn:{k}", style, color, label=k.replace("_", " "))
+    rh, lh = spec.right_heart, spec.left_heart
+    arrow(rh.source, rh.target, "conn:right_heart", lw=2.5, color="#7b3294", label="right heart")
+    arrow(lh.source, "lv", "conn:mitral", lw=2.5, color="#7b3294", label="mitral")
+    arrow("lv", lh.target, "conn:aortic", lw=2.5, color="#7b3294", label="aortic")
+    for n, (x, y) in pos.items():
+        if n == "lv":
+            txt, fc = "left ventricle\n(thick sphere)", "#e7d4e8"
+        else:
+            c = spec.compartments[n]
+            txt = f"{n}\n{c.height:+.0f} cm"
+            fc = {"artery": "#fddbc7", "vein": "#d1e5f0"}.get(c.kind, "#e0e0e0")
+        t = ax.text(x, y, txt, ha="center", va="center", fontsize=7.5,
+                    bbox=dict(boxstyle="round,pad=0.3", fc=fc, ec="#404040", lw=0.6))
+        t.set_gid(n)
+    hs = [p[1] for p in pos.values()]
+    ax.set_xlim(-0.6, 2.8)
+    ax.set_ylim(min(hs) - 8, max(hs) + 8)
+    ax.set_xticks([0, 1, 2], ["arteries", "heart and lungs", "veins"])
+    ax.set_ylabel("height above the aortic valve along the body axis, cm")
+    ax.axhline(0.0, color="k", lw=0.5, ls=":")
+    handles = [Line2D([], [], ls=_LAW_STYLE[k][0], color=_LAW_STYLE[k][1], label=lbl) for k, lbl in
+               (("linear", "resistance"), ("valve", "venous valve"), ("casson", "Casson microcirculation"))]
+    handles.append(Line2D([], [], lw=2.5, color="#7b3294", label="heart"))
+    ax.legend(handles=handles, loc="lower left", fontsize=7.5, frameon=False)
+    ax.set_title(f"{spec.name}: compartments at their heights, connections by flow law", fontsize=10)
     if path is not None:
         save_figure(fig, path)
     return fig
