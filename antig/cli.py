@@ -12,6 +12,7 @@ import argparse
 import json
 import textwrap
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
@@ -24,7 +25,7 @@ EXIT_SOLVER_FAILURE = 4
 
 _EPILOG = """Examples:
   antig simulate problems/ror-7g.toml --out out/ror-7g   simulate a problem
-  antig solve problems/ror-7g-optimize.toml --out out/solve   optimise the suit schedule
+  antig solve problems/ror-7g.toml --out out/solve   optimise the suit schedule
   antig validate                    the model against published physiology
   antig walls                       the seed aorta's wall law at stretch 1.1, 1.2, 1.5, 2.0
   antig walls --stretch 1.3 1.45    other stretches
@@ -52,10 +53,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem, suit_override=args.suit, fidelity_override=args.fidelity)
     if problem.suit == "optimize":
-        raise ValueError(
-            f"{problem.file}: the suit schedule is to be optimised: run antig solve, or "
-            "simulate with --suit none|standard|FILE.csv"
-        )
+        print(f"antig simulate: {problem.file.name} is an optimisation problem (antig solve); "
+              "simulating its standard G-valve baseline", flush=True)
+        problem = replace(problem, suit="standard")
     out = Path(args.out)
     print(f"antig simulate: {problem.name} ({problem.profile.describe()}; suit "
           f"{problem.suit if isinstance(problem.suit, str) else 'schedule'}; {problem.fidelity}; "
@@ -126,7 +126,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         say(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
             f"{res.violation['t_max_violation_s']:.2f} s")
     say(f"  IPOPT {res.solver['return_status']}, {res.solver['iterations']} iterations, "
-        f"{res.solver['solve_s']:.1f} s")
+        f"{res.solver['solve_time_s']:.1f} s")
     for p in files.values():
         say(f"  wrote {p}")
     if status == "failed":
@@ -228,8 +228,8 @@ def build_parser() -> argparse.ArgumentParser:
         )),
         epilog=(
             "Examples:\n"
-            "  antig solve problems/ror-7g-optimize.toml --out out/solve\n"
-            "  antig solve problems/ror-7g-optimize.toml --out out/solve --intervals 60 --force --quiet\n"
+            "  antig solve problems/ror-7g.toml --out out/solve\n"
+            "  antig solve problems/ror-7g.toml --out out/solve --intervals 60 --force --quiet\n"
             "  antig simulate out/solve/simulate.toml --out out/check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,

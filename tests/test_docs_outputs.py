@@ -75,7 +75,7 @@ def test_solve_outputs_are_documented(tmp_path):
     from antig.ocp.export import write_result
     from antig.ocp.solve import solve_problem
 
-    res = solve_problem("ror-7g-optimize", intervals=20)  # coarse: only the files matter
+    res = solve_problem("ror-7g", intervals=20)  # coarse: only the files matter
     files = write_result(res, tmp_path)
     text = _section("`antig solve")
     bladders = tuple(res.problem.problem.model.suit.bladders)
