@@ -633,11 +633,24 @@ def solve_problem(path_or_problem, intervals: int | None = None, verbose: bool =
 
     The one-call wrapper of :class:`ProtectionOCP` used by ``antig solve``.
 
+    Parameters
+    ----------
+    path_or_problem : str, Path or OptimizationProblem
+        A problem file with ``[suit] schedule = "optimize"``, a bundled problem name
+        (``"ror-7g"``) or a loaded problem.
+    intervals : int, optional
+        Collocation intervals over the run (default: the file's ``[solver] intervals``).
+    verbose : bool
+        Print progress and IPOPT's log.
+
     Returns
     -------
     OptimizationResult
-        Never raises for an infeasible problem: status "infeasible" with the smallest
-        achievable peak violation in ``violation``.
+        Bladder commands in kPa at ``t_knots`` (s); effort in kPa^2 s; margins (signal
+        minus threshold) in mmHg at times in s, from the re-simulation at 0.01 s; the
+        baselines (no suit, standard valve) likewise. Never raises for an infeasible
+        problem: status "infeasible" with the smallest achievable peak violation (mmHg)
+        in ``violation``.
     """
     if not isinstance(path_or_problem, OptimizationProblem):
         path_or_problem = load_optimization_problem(path_or_problem, intervals)
