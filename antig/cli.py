@@ -25,6 +25,7 @@ EXIT_SOLVER_FAILURE = 4
 _EPILOG = """Examples:
   antig simulate problems/ror-7g.toml --out out/ror-7g   simulate a problem
   antig solve problems/ror-7g.toml --out out/solve   optimise the suit schedule
+  antig sensitivity problems/ror-7g.toml --params A,B --out out/sens   the optimum's sensitivities
   antig validate                    the model against published physiology
   antig walls                       the seed aorta's wall law at stretch 1.1, 1.2, 1.5, 2.0
   antig walls --stretch 1.3 1.45    other stretches
@@ -302,31 +303,35 @@ def build_parser() -> argparse.ArgumentParser:
     sens = sub.add_parser(
         "sensitivity",
         help="post-optimal sensitivities of an optimal schedule to model parameters (A, B, ...)",
-        description=(
+        description=_para((
             "Solve the optimisation problem of PROBLEM.toml and differentiate the optimum with "
             "respect to model parameters by the implicit function theorem on its KKT system "
             "(explicit active set, LICQ and second-order checks, envelope cross-check). Writes "
             "DIR/sensitivity.json, DIR/schedule_sensitivity.csv (t_s, d_suit_<bladder>_kPa_d_<param>) "
             "and DIR/sensitivity.png. Exit 0 ok, 2 bad input (unknown parameter: the valid names "
             "are listed), 3 no optimum."
-        ),
+        )),
         epilog=(
-            "examples:\n"
+            "Examples:\n"
             "  antig sensitivity problems/ror-7g.toml --params A,B --out out/sens\n"
             "  antig sensitivity problems/ror-7g.toml --params walls.veins.B,levels.eye --out out/s2 --check\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sens.add_argument("problem", metavar="PROBLEM.toml", help="optimisation problem file")
+    sens.add_argument("problem", metavar="PROBLEM.toml",
+                      help="optimisation problem file (format: docs/problem-file.md), or a bundled "
+                      "problem name such as ror-7g")
     sens.add_argument("--params", default=None, metavar="A,B,...",
                       help="comma-separated parameter names; a short name (A, B, suit_transmission) stands "
                       "for every group (default: the file's [sensitivity] parameters)")
     sens.add_argument("--out", required=True, metavar="DIR", help="output directory (must be new or empty)")
     sens.add_argument("--check", action="store_true",
                       help="also check by central differences of warm-started re-solves and re-solve at +/-10 %%")
-    sens.add_argument("--intervals", type=int, default=None, metavar="N", help="collocation intervals")
+    sens.add_argument("--intervals", type=int, default=None, metavar="N",
+                      help="collocation intervals over the run (default: the file's [solver] intervals)")
     sens.add_argument("--force", action="store_true", help="write into an existing non-empty DIR")
-    sens.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
+    sens.add_argument("--verbose", action="store_true",
+                      help="print progress (solve, KKT checks, re-solves) and IPOPT's iteration log")
     sens.set_defaults(func=_cmd_sensitivity)
 
     val = sub.add_parser(
