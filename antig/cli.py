@@ -25,7 +25,7 @@ EXIT_SOLVER_FAILURE = 4
 _EPILOG = """Examples:
   antig simulate problems/ror-7g.toml --out out/ror-7g   simulate a problem
   antig solve problems/ror-7g.toml --out out/solve   optimise the suit schedule
-  antig sensitivity problems/ror-7g.toml --params A,B --out out/sens   its sensitivity to A, B
+  antig sensitivity problems/ror-7g.toml --params A,B --out out/sens   the optimum's sensitivities
   antig validate                    the model against published physiology
   antig walls                       the seed aorta's wall law at stretch 1.1, 1.2, 1.5, 2.0
   antig walls --stretch 1.3 1.45    other stretches
@@ -318,7 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sens.add_argument("problem", metavar="PROBLEM.toml", help="optimisation problem file")
+    sens.add_argument("problem", metavar="PROBLEM.toml",
+                      help="optimisation problem file (format: docs/problem-file.md), or a bundled "
+                      "problem name such as ror-7g")
     sens.add_argument("--params", default=None, metavar="A,B,...",
                       help="comma-separated parameter names; a short name (A, B, suit_transmission) stands "
                       "for every group (default: the file's [sensitivity] parameters)")
@@ -326,9 +328,10 @@ def build_parser() -> argparse.ArgumentParser:
     sens.add_argument("--check", action="store_true",
                       help="also check by central differences of warm-started re-solves and re-solve at +/-10 %%")
     sens.add_argument("--intervals", type=int, default=None, metavar="N",
-                      help="collocation intervals (default: the file's [solver] intervals)")
+                      help="collocation intervals over the run (default: the file's [solver] intervals)")
     sens.add_argument("--force", action="store_true", help="write into an existing non-empty DIR")
-    sens.add_argument("--verbose", action="store_true", help="print progress and IPOPT's log")
+    sens.add_argument("--verbose", action="store_true",
+                      help="print progress (solve, KKT checks, re-solves) and IPOPT's iteration log")
     sens.set_defaults(func=_cmd_sensitivity)
 
     val = sub.add_parser(
