@@ -124,7 +124,9 @@ def small_tr():
     from antig.model.dae import build_dae
     from antig.ocp.transcription import build_transcription
 
-    op = load_optimization_problem(ROR, intervals=10)
+    # without pressure breathing, so that G is the only exogenous input (the G-as-decision
+    # hook test compares layouts with one exogenous row)
+    op = load_optimization_problem(ROR, intervals=10, overrides={"suit.pressure_breathing": False})
     dae = build_dae(op.problem.model, "beat-averaged")
     t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
     return op, dae, build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
