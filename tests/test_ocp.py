@@ -361,3 +361,25 @@ def test_multiple_shooting_agrees_with_collocation():
     assert abs(a.objective - b.objective) < 1e-4 * b.objective
     for bl in a.commands_kPa:
         assert np.abs(a.commands_kPa[bl] - b.commands_kPa[bl]).max() < 0.1
+
+
+def test_variant_rest_state_at_softer_veins_is_steady():
+    """Re-solve parameters: the resting state at walls.veins.B x 0.9 is found (Newton from
+    the nominal rest state) and is a steady state of the variant model. Regression: Newton
+    from the generic guess failed there (residual 18). (A model FILE with that B gives a
+    slightly different state, because a fresh build also moves the myogenic reference
+    pressures, which variant_dae keeps at the nominal model's: docs/optimisation.md.)"""
+    import casadi as ca
+
+    from antig.model import load_model
+    from antig.model.dae import build_dae
+    from antig.ocp.transcription import variant_dae
+
+    nominal = build_dae(load_model("reference-adult"))
+    b0 = float(nominal.p_values[nominal.index("p", "walls.veins.B")])
+    variant = variant_dae(nominal, {"walls.veins.B": 0.9 * b0})
+    f = ca.Function("f", [nominal.t, nominal.x, nominal.z, nominal.u, nominal.p], [nominal.ode, nominal.alg])
+    ode, alg = f(0.0, variant.x_rest, variant.z_rest, nominal.u_rest(), variant.p_values)
+    # 1e-8: Newton's tolerance 1e-10 on the scaled residual, volumes of ~1e3 mL
+    assert np.abs(np.array(ode)).max() < 1e-8 and np.abs(np.array(alg)).max() < 1e-8
+    assert not np.allclose(variant.x_rest, nominal.x_rest, rtol=1e-3)  # it did move

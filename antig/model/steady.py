@@ -37,7 +37,7 @@ def volume_guess(c, wall, p_mmHg: float) -> float:
     return brentq(g, 1e-3 * max(V0, 1.0), 50 * max(V0, 1.0) + 1e4)
 
 
-def rest_state(dae, tol: float = 1e-10):
+def rest_state(dae, tol: float = 1e-10, guess=None):
     """Solve for the resting state of ``dae`` and its baroreflex set point.
 
     Parameters
@@ -46,6 +46,11 @@ def rest_state(dae, tol: float = 1e-10):
         Beat-averaged fidelity (the pulsatile model starts from this state).
     tol : float
         Residual tolerance (mmHg, mL/s).
+    guess : tuple of (x0, z0, p_set), optional
+        A starting point, e.g. the resting state of the same model at nearby parameter
+        values (re-solves and sensitivities): Newton from there converges where the
+        generic guess, built from the model file's nominal wall constants, may not. The
+        generic guess is still tried if this one fails.
 
     Returns
     -------
@@ -100,8 +105,18 @@ def rest_state(dae, tol: float = 1e-10):
     s0 = np.array([np.log(v) if pos else v for v, pos in zip(raw0, positive)])
     w0 = np.concatenate([s0, [90.0]])
     rf = ca.rootfinder("rest_rf", "newton", F, {"abstol": tol, "max_iter": 200, "error_on_fail": False})
-    w_sol = np.array(rf(w0)).ravel()
-    res = np.abs(np.array(F(w_sol)).ravel()).max()
+    starts = [w0]
+    if guess is not None:
+        gx, gz, gp = guess
+        graw = np.concatenate([np.asarray(gx, float).ravel(), np.asarray(gz, float).ravel()])
+        if graw.size == raw0.size and np.all(graw[np.asarray(positive)] > 0):
+            gs = np.array([np.log(v) if pos else v for v, pos in zip(graw, positive)])
+            starts.insert(0, np.concatenate([gs, [float(gp)]]))
+    for start in starts:
+        w_sol = np.array(rf(start)).ravel()
+        res = np.abs(np.array(F(w_sol)).ravel()).max()
+        if np.isfinite(res) and res <= 1e3 * tol:
+            break
     raw = np.array([np.exp(v) if pos else v for v, pos in zip(w_sol[:-1], positive)])
     w_sol = np.concatenate([raw, w_sol[-1:]])
     if not np.isfinite(res) or res > 1e3 * tol:

@@ -320,7 +320,9 @@ def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE
     if unknown:
         raise KeyError(f"unknown model parameter(s) {', '.join(unknown)}; parameters: {', '.join(dae.p_names)}")
     d2 = dae.with_parameters(**{k: float(v) for k, v in params.items()})
-    x0, z0, p_set = rest_state(d2)
+    # Newton from the nominal resting state: near it for nearby parameter values
+    p_set0 = float(dae.p_values[dae.index("p", "reflex.p_set")])
+    x0, z0, p_set = rest_state(d2, guess=(dae.x_rest, dae.z_rest, p_set0))
     if "reflex.p_set" not in params:
         d2.p_values[dae.index("p", "reflex.p_set")] = p_set
     return replace(d2, x_rest=np.asarray(x0), z_rest=np.asarray(z0))
