@@ -150,7 +150,13 @@ def plot_sensitivity(sens: OptimalSensitivity, path) -> Path:
                         label="re-solved +10 %" if ci == 0 else None)
                 ax.plot(t, bd["minus"]["commands"][b], color=col, ls=":", lw=0.8,
                         label="re-solved -10 %" if ci == 0 else None)
-        flag = "" if sens.kkt.valid[j] else " (active set changes!)"
+        if not sens.kkt.valid[j]:
+            flag = " (no derivative: active set changes)"
+        elif BAND * abs(sens.theta[j]) > sens.kkt.valid_step[j]:
+            # the linearisation holds only while the active set does; beyond, the band is indicative
+            flag = f" (active set holds to {100 * sens.kkt.valid_step[j] / abs(sens.theta[j]):.2g} %)"
+        else:
+            flag = ""
         ax.set_title(f"{name}{flag}", fontsize=8)
         ax.set_ylabel("command, kPa", fontsize=8)
         ax.tick_params(labelsize=7)
