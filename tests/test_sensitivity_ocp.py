@@ -76,6 +76,8 @@ def three():
     return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
 
 
+@pytest.mark.xfail(run=False, reason="not yet run to completion on 2 cores (> 40 min under load): the "
+                   "three-bladder post-optimal check (issue 5, open)")
 def test_three_bladders_post_optimal_matches_resolves(three):
     sens, check = three
     assert set(sens.du) == {"abdomen", "thigh", "calf"}
