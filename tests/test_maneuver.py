@@ -308,4 +308,4 @@ def _exported_simulation_agrees(res, tmp_path):
     p_eye = np.array([float(r["p_eye_mmHg"]) for r in rows])
     st = res.problem.settings
     act = t_s >= (st.from_s or 0.0) - 1e-9
-    assert abs((p_eye[act].min() - st.min_mmHg) - result["min_margin_mmHg"]) < 0.1
+    assert abs((p_eye[act].min() - st.min_mmHg) - result["constraint"]["min_margin_mmHg"]) < 0.1

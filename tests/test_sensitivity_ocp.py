@@ -62,7 +62,7 @@ def test_ror_7g_fixed_schedule_margin_matches_resimulation(ror):
         th[j] += sgn * h
         pv, x0, _ = pm.at(th)
         r = simulate(pm.dae, prob.profile, suit=sens.result.schedule, t_end=sens.context["ocp"].t_end,
-                     dt=0.01, p=pv, x0=x0, rtol=1e-10, atol=1e-10)
+                     pressure_breathing=prob.pressure_breathing, dt=0.01, p=pv, x0=x0, rtol=1e-10, atol=1e-10)
         y = r[st.signal][r.t >= st.from_s - 1e-12]
         vals.append(y.min())
     fd = (vals[0] - vals[1]) / (2 * h)
