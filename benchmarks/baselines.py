@@ -1,4 +1,4 @@
-"""What a user without antig's transcription would write for ``ror-7g-optimize``.
+"""What a user without antig's transcription would write for ``ror-7g``.
 
 * :func:`opti_solve`: a plain CasADi ``Opti`` formulation of the same collocation
   problem (Radau degree 3, the same equations, grid, bounds, rate limit, path

@@ -29,7 +29,7 @@ def test_readme_has_a_short_api_example():
     assert BLOCKS and min(sizes) <= 5, sizes
 
 
-@pytest.mark.parametrize("code", _params())
+@pytest.mark.parametrize("code", list(_params()))
 def test_readme_python_block_runs(code, monkeypatch):
     monkeypatch.chdir(ROOT)
     out = io.StringIO()
