@@ -25,7 +25,7 @@ from antig.ocp.transcription import build_transcription, effort_of, make_solver
 from antig.simulate import simulate
 
 from .common import peak_rss_mb
-from .fastpaths import HOOKS, VARIANTS
+from .fastpaths import VARIANTS
 
 #: re-simulation step of the margin check, s (as antig solve)
 RESIM_DT_S = 0.01
@@ -71,7 +71,6 @@ def run_antig(a) -> dict:
     opts = dict(var.get("solver_options", {}))
     if a.profile:
         opts.update({"ipopt.print_level": 3, "ipopt.print_timing_statistics": "yes"})
-    hook = HOOKS[var["interval_hook"]] if var.get("interval_hook") else None
     tg = time.perf_counter()
     xg, zg, ug = _guess_trajectories(dae, prob, var.get("guess", "standard"))
     guess_sim_s = time.perf_counter() - tg
@@ -80,10 +79,9 @@ def run_antig(a) -> dict:
     for k in range(a.repeats):
         c1 = time.process_time()
         t1 = time.perf_counter()
-        tr = build_transcription(dae, prob.profile, st, t0, t_end, parallelization=var.get("parallelization", "serial"),
-                                 interval_hook=hook)
+        tr = build_transcription(dae, prob.profile, st, t0, t_end, parallelization=var.get("parallelization", "serial"))
         t2 = time.perf_counter()
-        S = make_solver(tr, options=opts)
+        S = make_solver(tr, options=opts, derivatives=var.get("derivatives", "structured"))
         t3 = time.perf_counter()
         c3 = time.process_time()
         P = tr.parameter_vector()

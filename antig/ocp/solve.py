@@ -32,8 +32,8 @@ from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, simulate
 from .progress import IterationPrinter
-from .transcription import (OCPSettings, Transcription, build_transcription, effort_of, linear_solver,
-                            make_solver, variant_dae)
+from .transcription import (DERIVATIVE_MODES, OCPSettings, Transcription, build_transcription, effort_of,
+                            linear_solver, make_solver, variant_dae)
 
 __all__ = ["OptimizationProblem", "OptimizationResult", "ProtectionOCP", "load_optimization_problem",
            "solve_problem", "SIGNALS", "schedule_from_knots", "local_backoff"]
@@ -45,7 +45,7 @@ OBJECTIVE_UNITS = {"effort": "kPa^2 s", "effort-l1": "kPa s", "peak": "kPa"}
 TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
-_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter"}
+_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives"}
 _SUIT_OPT_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s"}
 #: re-simulated margin below which a "solved" schedule counts as violating, mmHg
 MARGIN_TOL_MMHG = 0.5
@@ -274,6 +274,10 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     st.transcription = tr
     if maneuver is not None and tr != "collocation":
         _fail(path, "[solver] key 'transcription'", f"{tr!r}: maneuver-limit problems use 'collocation'")
+    der = sol.get("derivatives", "structured")
+    if der not in DERIVATIVE_MODES:
+        _fail(path, "[solver] key 'derivatives'", f"{der!r} is not one of {', '.join(DERIVATIVE_MODES)}")
+    st.derivatives = der
     st.intervals = _num(path, "[solver] key 'intervals'", sol.get("intervals", 150), 2, 5000, integer=True)
     if intervals is not None:
         st.intervals = int(intervals)

@@ -73,6 +73,7 @@ from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 
 from .. import units
 from ..model import suit as suit_laws
@@ -80,12 +81,15 @@ from ..model.dae import CirculationDAE
 from ..model.steady import rest_state
 from ..profiles import GProfile
 from ..simulate import input_expressions
+from .derivatives import StructuredDerivatives, _to_casadi, compiled, point_functions
 
 __all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", "collocate",
            "circulation_stage", "effort_of", "make_solver", "U_SCALE_KPA", "CONSTRAINT_SCALE_MMHG",
            "DEGREE", "radau_matrices", "linear_solver", "variant_dae", "mesh"]
 
 DEGREE = 3
+#: how IPOPT gets the NLP derivatives (Transcription.derivative_options)
+DERIVATIVE_MODES = ("structured", "compiled", "automatic")
 #: command scaling (kPa per unit decision)
 U_SCALE_KPA = 10.0
 #: path-constraint scaling (mmHg per unit)
@@ -108,6 +112,7 @@ class OCPSettings:
     delay_s: float | None = None  # hardware delay of the suit (None: the model's)
     pressure_breathing: bool = False
     transcription: str = "collocation"
+    derivatives: str = "structured"  # "structured" | "compiled" | "automatic"
     intervals: int = 150
     tol: float = 1e-6
     max_iter: int = 1000
@@ -226,6 +231,24 @@ class Transcription:
         """(n_groups, N+1) command values, kPa."""
         return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
 
+    def derivative_options(self, mode: str = "structured", verbose: bool = False) -> dict:
+        """nlpsol options that give IPOPT the NLP's exact derivatives.
+
+        ``mode``: "automatic" (none: CasADi differentiates the whole MX graph);
+        "structured" (Jacobian and Hessian assembled from per-point SX derivatives, see
+        :mod:`antig.ocp.derivatives`); "compiled" (the same, compiled to C with gcc and
+        cached on disk). Multiple shooting has only "automatic".
+        """
+        if mode not in DERIVATIVE_MODES:
+            raise ValueError(f"unknown derivatives {mode!r}; expected one of {', '.join(DERIVATIVE_MODES)}")
+        st = self.info.get("structured")
+        if mode == "automatic" or st is None:
+            return {}
+        key = ("derivative_options", mode)
+        if key not in self.info:
+            self.info[key] = st.options(compile_c=mode == "compiled", verbose=verbose)
+        return self.info[key]
+
     # -- bounds that change without a rebuild --------------------------------------
     def signal_bounds(self, threshold, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``.
@@ -328,6 +351,144 @@ def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE
     return replace(d2, x_rest=np.asarray(x0), z_rest=np.asarray(z0))
 
 
+class _LinearRows:
+    """Constraint blocks in order, with the linear part of each row in (w, P) as triplets."""
+
+    def __init__(self, n_w: int, n_p: int):
+        self.n_w, self.n_p, self.n = n_w, n_p, 0
+        self.index: dict[str, np.ndarray] = {}
+        self._lo, self._hi = [], []
+        self._w, self._p = [], []
+
+    def block(self, key: str, n: int, lo, hi) -> int:
+        """Append ``n`` rows with bounds ``lo``/``hi``; returns the first row."""
+        off = self.n
+        self.index[key] = np.arange(off, off + n)
+        self._lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)))
+        self._hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)))
+        self.n += n
+        return off
+
+    def rows(self, key: str) -> np.ndarray:
+        return self.index[key]
+
+    def add_w(self, rows, cols, coef):
+        rows = np.asarray(rows).ravel()
+        self._w.append((rows, np.asarray(cols).ravel(), np.broadcast_to(np.asarray(coef, dtype=float), rows.shape)))
+
+    def add_p(self, rows, cols, coef):
+        rows = np.asarray(rows).ravel()
+        self._p.append((rows, np.asarray(cols).ravel(), np.broadcast_to(np.asarray(coef, dtype=float), rows.shape)))
+
+    def _matrix(self, parts, n_cols):
+        if not parts:
+            return sp.csc_matrix((self.n, n_cols))
+        r, c, v = (np.concatenate(a) for a in zip(*parts))
+        m = sp.coo_matrix((v, (r, c)), shape=(self.n, n_cols)).tocsc()
+        m.sum_duplicates()
+        return m
+
+    def matrices(self) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+        """(A, B): the linear parts in w and in P."""
+        return self._matrix(self._w, self.n_w), self._matrix(self._p, self.n_p)
+
+    def lbg(self) -> np.ndarray:
+        return np.concatenate(self._lo) if self._lo else np.zeros(0)
+
+    def ubg(self) -> np.ndarray:
+        return np.concatenate(self._hi) if self._hi else np.zeros(0)
+
+
+def _point_inputs(ix_x, ix_z, ix_u, ix_e, tau, nv: int, n_w: int) -> sp.csr_matrix:
+    """T with v_all = T w: the scaled state, algebraic variables, command (linear between
+    the interval ends) and exogenous decisions at every collocation point (point-major)."""
+    N, _, nx = ix_x.shape
+    d = len(tau) - 1
+    nz = ix_z.shape[2]
+    nc = ix_u.shape[0]
+    q = np.arange(N * d)
+    k, j = q // d, q % d + 1
+    rows, cols, vals = [], [], []
+    base = q[:, None] * nv
+    rows.append(base + np.arange(nx))
+    cols.append(ix_x[k, j])
+    vals.append(np.ones((q.size, nx)))
+    if nz:
+        rows.append(base + nx + np.arange(nz))
+        cols.append(ix_z[k, j - 1])
+        vals.append(np.ones((q.size, nz)))
+    for i in range(nc):
+        rows += [base[:, 0] + nx + nz + i] * 2
+        cols += [ix_u[i, k], ix_u[i, k + 1]]
+        vals += [1.0 - tau[j], tau[j]]
+    if ix_e is not None:
+        ne = ix_e.shape[0]
+        rows.append(base + nx + nz + nc + np.arange(ne))
+        cols.append(ix_e.T)
+        vals.append(np.ones((q.size, ne)))
+    r = np.concatenate([np.ravel(a) for a in rows])
+    c = np.concatenate([np.ravel(a) for a in cols])
+    v = np.concatenate([np.ravel(a) for a in vals])
+    keep = v != 0.0
+    return sp.csr_matrix((v[keep], (r[keep], c[keep])), shape=(q.size * nv, n_w))
+
+
+def _interval_function(stage: StageModel, tau, C, D, u_scale: float) -> ca.Function:
+    """One Radau interval as an SX function (multiple shooting's step equations):
+    (X scaled (nx, d+1), Z scaled (nz, d), ua, ub, E (ne, d), tc (d), h, P) ->
+    (collocation residuals, end state scaled, signals)."""
+    nx, nz, nc, ne, npar = stage.dims
+    d = len(tau) - 1
+    x_scale = np.asarray(stage.x_scale, dtype=float)
+    z_scale = np.asarray(stage.z_scale, dtype=float) if nz else np.zeros(0)
+    Xs, Zs = ca.SX.sym("X", nx, d + 1), ca.SX.sym("Z", nz, d)
+    ua, ub = ca.SX.sym("ua", nc), ca.SX.sym("ub", nc)
+    Es, tc, hs, Ps = ca.SX.sym("E", ne, d), ca.SX.sym("tc", d), ca.SX.sym("h"), ca.SX.sym("P", npar)
+    Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
+    res, sigs = [], []
+    for j in range(1, d + 1):
+        cj = (ua + tau[j] * (ub - ua)) * u_scale
+        zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
+        ode, alg, sig = stage.f(tc[j - 1], Xk[j], zk, cj, Es[:, j - 1], Ps)
+        xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
+        res.append((hs * ode - xp) / x_scale)
+        if nz:
+            res.append(alg / stage.alg_scale)
+        sigs.append(sig)
+    x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
+    return ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, hs, Ps], [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
+
+
+class _Structured:
+    """What :meth:`Transcription.derivative_options` needs to assemble structured derivatives."""
+
+    def __init__(self, pf, T, S_rows, A, w, P, f, g, V, TQ, HQ, EQ, PQ, parallelization):
+        self.pf, self.T, self.S_rows, self.A = pf, T, S_rows, A
+        self.w, self.P, self.f, self.g = w, P, f, g
+        self.args = (V, TQ, HQ, EQ, PQ)
+        self.parallelization = parallelization
+        self._sd = None
+
+    def options(self, compile_c: bool = False, verbose: bool = False) -> dict:
+        if self._sd is None:
+            # the objective is quadratic in w by construction (effort, smoothness, slacks):
+            # its Hessian is a constant, checked at two points
+            F_h = ca.Function("hf", [self.w], [ca.hessian(self.f, self.w)[0]])
+            Hf = F_h(np.zeros(self.w.numel()))
+            if float(ca.norm_inf(F_h(np.linspace(-1.0, 1.0, self.w.numel())) - Hf)) > 1e-9 * (1 + float(ca.norm_inf(Hf))):
+                raise ValueError("structured derivatives need an objective quadratic in the decisions")
+            self._sd = StructuredDerivatives(self.pf, self.T, self.S_rows, self.A, sp.csc_matrix(Hf.sparse()))
+        sd = self._sd
+        pf = compiled(self.pf, verbose=verbose) if compile_c else self.pf
+        nr, n_pts = self.pf.nr, sd.n_pts
+        rows = self.S_rows.ravel()
+
+        def mu(lam_g):
+            return ca.reshape(lam_g[[int(i) for i in rows]], nr, n_pts)
+
+        return sd.functions(self.w, self.P, self.g, self.f, self.args, mu, pf, self.parallelization)
+
+
 def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
     """Effort (kPa^2 s) of sampled commands: trapezoid of the bladder mean of u^2.
 
@@ -344,13 +505,11 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
               e_bounds: tuple[float, float] = (-np.inf, np.inf), threshold: float = 0.0,
               active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4,
               t_grid: np.ndarray | None = None, shooting: bool = False,
-              parallelization: str = "serial", interval_hook=None) -> Transcription:
+              parallelization: str = "serial") -> Transcription:
     """Radau collocation NLP of a generic :class:`StageModel` (see the module notes).
 
-    ``parallelization`` (the ``Function.map`` mode over the intervals: "serial",
-    "unroll", "thread", "openmp") and ``interval_hook`` (``F -> Function`` replacing the
-    per-interval SX function before it is mapped, e.g. by a compiled equivalent with the
-    same signature and values) are speed hooks for the benchmarks.
+    ``parallelization`` is the ``Function.map`` mode over the collocation points
+    ("serial", "unroll", "thread", "openmp"); a speed hook for the benchmarks.
 
     Parameters
     ----------
@@ -465,39 +624,37 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         lbx[ix_P] = 0.0
         ubx[ix_P] = c_max / U_SCALE_KPA
 
-    # --- one interval as an SX function, mapped over the N intervals ----------------
-    Xs = ca.SX.sym("X", nx, d + 1)  # scaled
-    Zs = ca.SX.sym("Z", nz, d)
+    # --- constraints: g = S y + A w + B P ------------------------------------------
+    # y holds the nonlinear outputs, everything else is linear in (w, P): collocation puts
+    # the stage model's outputs at each collocation point q in y (R[:, q] = h ode / x_scale,
+    # alg / alg_scale, signal / CONSTRAINT_SCALE_MMHG); multiple shooting the interval end
+    # states and the signals at the step's stage points. The split gives the structured
+    # derivatives of antig.ocp.derivatives.
     ua = ca.SX.sym("ua", nc)  # scaled controls at the interval ends
     ub = ca.SX.sym("ub", nc)
-    Es = ca.SX.sym("E", ne, d)
-    tc = ca.SX.sym("tc", d)
     hs = ca.SX.sym("h")
-    Ps = ca.SX.sym("P", npar)
-    Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
-    res, sigs, eff = [], [], 0
+    eff = 0
     for j in range(1, d + 1):
         cj = (ua + tau[j] * (ub - ua)) * U_SCALE_KPA
-        zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
-        ode, alg, sig = stage.f(tc[j - 1], Xk[j], zk, cj, Es[:, j - 1], Ps)
-        xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
-        res.append((hs * ode - xp) / x_scale)
-        if nz:
-            res.append(alg / stage.alg_scale)
-        sigs.append(sig)
-        integrand = ca.dot(ca.DM(cw), cj if objective == "effort-l1" else cj**2)
-        eff = eff + hs * B[j] * integrand
-    x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
-    F_int = ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, hs, Ps],
-                        [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
-    if interval_hook is not None:
-        F_int = interval_hook(F_int)
+        eff = eff + hs * B[j] * ca.dot(ca.DM(cw), cj if objective == "effort-l1" else cj**2)
     F_eff = ca.Function("interval_effort", [ua, ub, hs], [eff]).map(N, "serial")
+    UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
+    UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
+    if e_as_decision:
+        E = ca.reshape(W(ix_e.T), ne, N * d)
+    else:
+        E = ca.reshape(P_sym[[int(i) for i in ix_p_e.T.ravel()]], ne, N * d)
+    Pm = P_sym[[int(i) for i in ix_p_model]] if npar else ca.MX(0, 1)
+    HK = ca.DM(hk).T
+    n_pts = N * d
+    lin = _LinearRows(nw, n_P)
     if shooting:
+        F_int = _interval_function(stage, tau, C, D, U_SCALE_KPA)
         # stage values V = (X_1..X_d, Z_1..Z_d) (scaled) solved from the collocation
         # equations of the interval, given x_k; guess: x_k held, z at its guess
         V = ca.SX.sym("V", nx * d + nz * d)
         xk_s = ca.SX.sym("xk", nx)
+        Es, tc, Ps = ca.SX.sym("E", ne, d), ca.SX.sym("tc", d), ca.SX.sym("P", npar)
         XsV = ca.horzcat(xk_s, ca.reshape(V[: nx * d], nx, d))
         ZsV = ca.reshape(V[nx * d:], nz, d) if nz else ca.SX(0, d)
         rV, xeV, sV = F_int(XsV, ZsV, ua, ub, Es, tc, hs, Ps)
@@ -511,86 +668,110 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
                                                 else np.asarray(stage.z_guess, dtype=float) / z_scale)
         XN = ca.horzcat(*[W(ix_x[k, 0]) for k in range(N)])
         V0 = ca.vertcat(ca.repmat(XN, d, 1), ca.repmat(ca.DM(z_guess), d, N))
-        step_map = step.map(N, "serial")
+        TC = ca.DM(t_col.reshape(N, d).T)
+        _, XE, SIG = step.map(N, "serial")(V0, XN, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
+        sig_all = ca.vec(SIG)  # collocation order
+        y = ca.vertcat(ca.vec(XE[:, :N - 1]), sig_all / CONSTRAINT_SCALE_MMHG)
+        y_rows = []  # filled below: the g row of each entry of y
+        pf = None
     else:
-        F_map = F_int.map(N, parallelization)
-        Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
-        Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
-    UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
-    UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
-    if e_as_decision:
-        E = ca.reshape(W(ix_e.T), ne, N * d)
-    else:
-        E = ca.reshape(P_sym[[int(i) for i in ix_p_e.T.ravel()]], ne, N * d)
-    TC = ca.DM(t_col.reshape(N, d).T)
-    Pm = P_sym[[int(i) for i in ix_p_model]] if npar else ca.MX(0, 1)
-    HK = ca.DM(hk).T
-    if shooting:
-        _, XE, SIG = step_map(V0, XN, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
-        R = ca.MX(0, 1)
-    else:
-        R, XE, SIG = F_map(Xall, Zall, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
-    sig_all = ca.vec(SIG)  # collocation order
-    effort = ca.sum2(F_eff(UA, UB, HK))
-
-    g, lbg, ubg, ig = [], [], [], {}
-    ng_now = 0
-
-    def add(expr, lo, hi, key):
-        nonlocal ng_now
-        n = expr.numel()
-        g.append(expr)
-        lbg.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)))
-        ubg.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)))
-        ig[key] = np.arange(ng_now, ng_now + n)
-        ng_now += n
-
-    add(ca.vec(R), 0.0, 0.0, "dyn")
+        pf = point_functions(stage, U_SCALE_KPA, CONSTRAINT_SCALE_MMHG, e_as_decision)
+        nv, nr = pf.nv, pf.nr
+        T = _point_inputs(ix_x, ix_z, ix_u, ix_e, tau, nv, nw)
+        T_dm = _to_casadi(T)
+        Vall = ca.reshape(ca.mtimes(T_dm, w_sym), nv, n_pts)
+        TQ = ca.DM(t_col).T
+        HQ = ca.DM(np.repeat(hk, d)).T
+        EQ = ca.MX(0, n_pts) if e_as_decision else E
+        PQ = ca.repmat(Pm, 1, n_pts)
+        R = pf.r.map(n_pts, parallelization)(Vall, TQ, HQ, EQ, PQ)
+        sig_all = ca.vec(R[nr - 1, :]) * CONSTRAINT_SCALE_MMHG
+        y = ca.vec(R)
+        # dynamics and algebraic rows: point q owns rows q (nx + nz) + (0..nx+nz-1) of "dyn"
+        q = np.arange(n_pts)
+        kq, jq = q // d, q % d + 1
+        lin.block("dyn", n_pts * (nx + nz), 0.0, 0.0)
+        S_rows = np.zeros((n_pts, nr), dtype=np.int64)
+        S_rows[:, :nx + nz] = q[:, None] * (nx + nz) + np.arange(nx + nz)
+        # minus the collocation polynomial's derivative: sum_r C[r, j] X_r (scaled)
+        for r in range(d + 1):
+            rows = (q[:, None] * (nx + nz) + np.arange(nx)).ravel()
+            lin.add_w(rows, ix_x[kq, r].ravel(), np.repeat(-C[r, jq], nx))
+    # continuity: the end state of interval k (collocation: sum_r D[r] X_r) = start of k + 1
     if N > 1:
-        nxt = ca.horzcat(*[W(ix_x[k + 1, 0]) for k in range(N - 1)])
-        add(ca.vec(XE[:, :N - 1] - nxt), 0.0, 0.0, "cont")
+        k = np.repeat(np.arange(N - 1), nx)
+        i = np.tile(np.arange(nx), N - 1)
+        off = lin.block("cont", (N - 1) * nx, 0.0, 0.0)
+        rows = off + k * nx + i
+        lin.add_w(rows, ix_x[k + 1, 0, i], -1.0)
+        if not shooting:
+            for r in range(d + 1):
+                if D[r] != 0.0:
+                    lin.add_w(rows, ix_x[k, r, i], D[r])
     else:
-        ig["cont"] = np.zeros(0, dtype=int)
-    add(W(ix_x[0, 0]) - P_sym[[int(i) for i in ix_p_x0]] / ca.DM(x_scale), 0.0, 0.0, "x0")
-    sig_g = sig_all / CONSTRAINT_SCALE_MMHG
+        lin.block("cont", 0, 0.0, 0.0)
+    off = lin.block("x0", nx, 0.0, 0.0)
+    lin.add_w(off + np.arange(nx), ix_x[0, 0], 1.0)
+    lin.add_p(off + np.arange(nx), ix_p_x0, -1.0 / x_scale)
+    off_sig = lin.block("sig", n_pts, np.where(active, threshold / CONSTRAINT_SCALE_MMHG, -np.inf), np.inf)
     if elastic:
-        sig_g = sig_g + W(ix_s)
-    add(sig_g, np.where(active, threshold / CONSTRAINT_SCALE_MMHG, -np.inf), np.inf, "sig")
+        lin.add_w(off_sig + np.arange(n_pts), ix_s, 1.0)
+    if shooting:
+        y_rows = np.concatenate([lin.rows("cont"), off_sig + np.arange(n_pts)])
+    else:
+        S_rows[:, nr - 1] = off_sig + np.arange(n_pts)
+        y_rows = S_rows.ravel()
     # rate limit on the control, linear: du_k / (r_ref h_k) within +-rate / r_ref (r_ref the
     # build-time rate, so the rows are O(1) and a new rate is a change of bounds)
+    r_ref = rate_max_per_s if rate_max_per_s > 0 else 1.0
+    off = lin.block("rate", nc * N, -rate_max_per_s / r_ref, rate_max_per_s / r_ref)
+    ci, kk = np.repeat(np.arange(nc), N), np.tile(np.arange(N), nc)
+    coef = U_SCALE_KPA / (r_ref * hk[kk])
+    lin.add_w(off + np.arange(nc * N), ix_u[ci, kk + 1], coef)
+    lin.add_w(off + np.arange(nc * N), ix_u[ci, kk], -coef)
     du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(nc) for k in range(N)]) * U_SCALE_KPA
     h_rows = np.tile(hk, nc)
-    r_ref = rate_max_per_s if rate_max_per_s > 0 else 1.0
-    add(du / ca.DM(r_ref * h_rows), -rate_max_per_s / r_ref, rate_max_per_s / r_ref, "rate")
     smooth = smoothness * ca.sumsqr(du / ca.DM(np.sqrt(h_rows))) / nc
+    effort = ca.sum2(F_eff(UA, UB, HK))
     J_ref = (c_max if objective == "effort-l1" else c_max**2) * (t_end - t0)
-    ig["elastic"] = ig["peak"] = None
     if elastic:
+        off = lin.block("elastic", n_pts, 0.0, np.inf)
+        lin.add_w(off + np.arange(n_pts), np.full(n_pts, ix_S), 1.0)
+        lin.add_w(off + np.arange(n_pts), ix_s, -1.0)
+        ubx[ix_s[~active]] = 0.0
         s = W(ix_s) * CONSTRAINT_SCALE_MMHG
         qw = np.concatenate([hk[k] * B[1:] for k in range(N)])
         s_int = ca.dot(ca.DM(qw), s)
-        add(w_sym[ix_S] - W(ix_s), 0.0, np.inf, "elastic")
-        ubx[ix_s[~active]] = 0.0
         obj = w_sym[ix_S] + 0.1 * s_int / CONSTRAINT_SCALE_MMHG / (t_end - t0) \
             + elastic_effort_weight * (effort + smooth) / J_ref
     elif ix_P is not None:
-        add(ca.repmat(w_sym[ix_P], nc * (N + 1), 1) - W(ix_u.ravel()), 0.0, np.inf, "peak")
+        off = lin.block("peak", nc * (N + 1), 0.0, np.inf)
+        lin.add_w(off + np.arange(nc * (N + 1)), np.full(nc * (N + 1), ix_P), 1.0)
+        lin.add_w(off + np.arange(nc * (N + 1)), ix_u.ravel(), -1.0)
         obj = w_sym[ix_P] + 1e-3 * (effort + smooth) / J_ref
     else:
         obj = (effort + smooth) / J_ref
-    nlp = {"x": w_sym, "p": P_sym, "f": obj, "g": ca.vertcat(*g)}
+    A, Bp = lin.matrices()
+    Sy = sp.csc_matrix((np.ones(len(y_rows)), (np.asarray(y_rows), np.arange(len(y_rows)))),
+                       shape=(lin.n, int(y.numel())))
+    g = ca.mtimes(_to_casadi(Sy), y) + ca.mtimes(_to_casadi(A), w_sym) + ca.mtimes(_to_casadi(Bp), P_sym)
+    nlp = {"x": w_sym, "p": P_sym, "f": obj, "g": g}
+    ig = lin.index
     tr = Transcription(
         stage=stage, t0=t0, t_end=t_end, N=N, h=h, t_grid=t_grid, t_colloc=t_col, nlp=nlp,
-        lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg), p_names=p_names,
+        lbx=lbx, ubx=ubx, lbg=lin.lbg(), ubg=lin.ubg(), p_names=p_names,
         p_default=P_default, ix_p_model=ix_p_model, ix_p_x0=ix_p_x0, ix_p_e=ix_p_e, elastic=elastic,
         objective=objective, ix_x=ix_x, ix_z=ix_z, ix_u=ix_u, ix_s=ix_s, ix_S=ix_S, ix_P=ix_P,
-        ix_e=ix_e, ig_dyn=ig["dyn"], ig_cont=ig["cont"], ig_x0=ig["x0"], ig_sig=ig["sig"],
-        ig_rate=ig["rate"], ig_elastic=ig["elastic"], ig_peak=ig["peak"], E=E,
+        ix_e=ix_e, ig_dyn=ig.get("dyn", np.zeros(0, dtype=int)), ig_cont=ig["cont"], ig_x0=ig["x0"],
+        ig_sig=ig["sig"], ig_rate=ig["rate"], ig_elastic=ig.get("elastic"), ig_peak=ig.get("peak"), E=E,
         effort_fun=ca.Function("effort", [w_sym], [effort]),
         signal_fun=ca.Function("signal", [w_sym, P_sym], [sig_all]),
         J_ref=J_ref, c_max=c_max,
     )
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
+    if pf is not None:
+        tr.info["structured"] = _Structured(pf, T, S_rows, A, w_sym, P_sym, obj, g, Vall, TQ, HQ, EQ, PQ,
+                                            parallelization)
     tr.build_s = time.perf_counter() - started
     return tr
 
@@ -676,8 +857,8 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
 def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSettings,
                         t0: float, t_end: float, elastic: bool = False,
                         elastic_effort_weight: float = 1e-4, g_as_decision: bool = False,
-                        g_bounds: tuple[float, float] = (-3.0, 12.0), parallelization: str = "serial",
-                        interval_hook=None) -> Transcription:
+                        g_bounds: tuple[float, float] = (-3.0, 12.0),
+                        parallelization: str = "serial") -> Transcription:
     """Build the parametric collocation NLP of a suit-schedule problem (module notes).
 
     Parameters
@@ -695,8 +876,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     g_as_decision : bool
         G at the collocation points becomes a decision (``tr.ix_e``, symbol ``tr.E``),
         bounded by ``g_bounds``; the hook for maneuver-limit problems.
-    parallelization, interval_hook
-        Speed hooks for the benchmarks, passed to :func:`collocate`.
+    parallelization : str
+        ``Function.map`` mode over the collocation points, passed to :func:`collocate`.
 
     Returns
     -------
@@ -734,7 +915,7 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
                    e_bounds=g_bounds, threshold=settings.min_mmHg, active=active,
                    elastic_effort_weight=elastic_effort_weight, t_grid=t_grid,
                    shooting=settings.transcription == "multiple-shooting",
-                   parallelization=parallelization, interval_hook=interval_hook)
+                   parallelization=parallelization)
     tr.dae, tr.profile, tr.settings, tr.groups = dae, profile, settings, groups
     tr.info["J_ref"] = tr.J_ref
     return tr
@@ -754,7 +935,8 @@ def linear_solver() -> str:
 
 
 def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = False,
-                linear: str | None = None, progress=None, options: dict | None = None) -> ca.Function:
+                linear: str | None = None, progress=None, options: dict | None = None,
+                derivatives: str | None = None) -> ca.Function:
     """IPOPT (exact Hessian; MUMPS unless HSL is installed) on the parametric NLP.
 
     With ``warm_start`` IPOPT starts from the given primal AND dual point
@@ -782,5 +964,7 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
     if progress is not None:
         opts["iteration_callback"] = progress
+    mode = derivatives or (tr.settings.derivatives if tr.settings else "structured")
+    opts.update(tr.derivative_options(mode, verbose))
     opts.update(options or {})
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)

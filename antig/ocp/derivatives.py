@@ -1,0 +1,265 @@
+"""Exact NLP derivatives of a collocation problem assembled from per-point derivatives.
+
+Why: IPOPT needs the constraint Jacobian and the Hessian of the Lagrangian at every
+iteration. CasADi's automatic derivatives of the whole MX graph colour the Jacobian of a
+collocation interval as one block (the Radau differentiation matrix couples its points), so
+they evaluate the 48-state model's directional derivatives tens of times per interval. Yet
+the only nonlinear part of the NLP is the stage model at each collocation point; everything
+else (the differentiation matrix, continuity, initial state, rate limits, slacks) is linear,
+and the objective is quadratic. So
+
+    g(w, P) = S vec(R) + A w + B P,        R[:, q] = r(v_q, t_q, h_q, e_q, P_model),
+    v = T w                                (the point inputs: a constant, sparse linear map),
+
+and by the chain rule
+
+    dg/dw = S blockdiag(dr/dv_q) T + A,
+    d2(lam' g)/dw2 = sum_q T_q' d2(mu_q' r)/dv2 T_q,   mu = S' lam.
+
+The per-point Jacobian and Hessian are SX functions of ~50 inputs (cheap, sparse, exactly
+what CasADi differentiates well); their nonzeros reach the global matrices through constant
+sparse maps (``M_J``, ``M_H``) computed once here. The point functions can be compiled to C
+(:func:`compiled`), cached on disk by a hash of the generated source.
+
+Point inputs v_q = (x scaled (nx), z scaled (nz), command scaled (nc), exogenous (ne, only
+when a decision)); point outputs r_q = (h ode / x_scale (nx), alg / alg_scale (nz),
+signal / signal scale (1)).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["PointFunctions", "point_functions", "StructuredDerivatives", "compiled", "cache_dir"]
+
+
+@dataclass
+class PointFunctions:
+    """The stage model at one collocation point and its derivatives (SX or compiled).
+
+    ``r(v, t, h, e, p) -> r`` (nr); ``jac(v, t, h, e, p) -> nonzeros of dr/dv`` in the CSC
+    order of ``jac_sparsity``; ``hess(v, mu, t, h, e, p) -> nonzeros of d2(mu' r)/dv2``
+    (full symmetric) in the order of ``hess_sparsity``.
+    """
+
+    r: ca.Function
+    jac: ca.Function
+    hess: ca.Function
+    jac_sparsity: ca.Sparsity
+    hess_sparsity: ca.Sparsity
+    nv: int
+    nr: int
+
+
+def point_functions(stage, u_scale: float, signal_scale: float, e_as_decision: bool) -> PointFunctions:
+    """Build the SX point functions of a :class:`~antig.ocp.transcription.StageModel`."""
+    nx, nz, nc, ne, npar = stage.dims
+    ne_dec = ne if e_as_decision else 0
+    nv = nx + nz + nc + ne_dec
+    v = ca.SX.sym("v", nv)
+    t = ca.SX.sym("t")
+    h = ca.SX.sym("h")
+    e_par = ca.SX.sym("e", 0 if e_as_decision else ne)
+    p = ca.SX.sym("p", npar)
+    x_scale = np.asarray(stage.x_scale, dtype=float)
+    z_scale = np.asarray(stage.z_scale, dtype=float) if nz else np.zeros(0)
+    x = v[:nx] * x_scale
+    z = v[nx:nx + nz] * z_scale if nz else ca.SX(0, 1)
+    c = v[nx + nz:nx + nz + nc] * u_scale
+    e = v[nx + nz + nc:] if e_as_decision else e_par
+    ode, alg, sig = stage.f(t, x, z, c, e, p)
+    parts = [h * ode / x_scale]
+    if nz:
+        parts.append(alg / stage.alg_scale)
+    parts.append(sig / signal_scale)
+    r = ca.vertcat(*parts)
+    nr = int(r.numel())
+    J = ca.jacobian(r, v)
+    mu = ca.SX.sym("mu", nr)
+    H = ca.hessian(ca.dot(mu, r), v)[0]
+    args = [v, t, h, e_par, p]
+    names = ["v", "t", "h", "e", "p"]
+    f_r = ca.Function("point_r", args, [r], names, ["r"])
+    f_j = ca.Function("point_jac", args, [ca.sparsity_cast(J, ca.Sparsity.dense(J.nnz(), 1))], names, ["jac_nz"])
+    f_h = ca.Function("point_hess", [v, mu, t, h, e_par, p],
+                      [ca.sparsity_cast(H, ca.Sparsity.dense(H.nnz(), 1))],
+                      ["v", "mu", "t", "h", "e", "p"], ["hess_nz"])
+    return PointFunctions(f_r, f_j, f_h, J.sparsity(), H.sparsity(), nv, nr)
+
+
+def _csc_entries(spy: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the nonzeros of a CasADi sparsity, in its (CSC) nonzero order."""
+    rows, cols = spy.get_triplet()
+    return np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+
+
+def _to_casadi(m: sp.spmatrix) -> ca.DM:
+    """A scipy sparse matrix as a CasADi DM with the same sparsity (explicit zeros kept)."""
+    m = sp.csc_matrix(m)
+    m.sort_indices()
+    spy = ca.Sparsity(m.shape[0], m.shape[1], m.indptr.astype(np.int64).tolist(), m.indices.astype(np.int64).tolist())
+    return ca.DM(spy, m.data.tolist())
+
+
+class StructuredDerivatives:
+    """Global Jacobian / Hessian patterns and the maps from point derivatives to them.
+
+    Parameters
+    ----------
+    pf : PointFunctions
+    T : scipy.sparse matrix (nv * n_pts, n_w)
+        Point inputs from the decisions: v_all = T w (point-major: rows q * nv + i).
+    S_rows : numpy.ndarray (n_pts, nr) of int
+        The constraint row of each point output.
+    A : scipy.sparse matrix (n_g, n_w)
+        The linear part of g in w.
+    Hf : scipy.sparse matrix (n_w, n_w)
+        The (constant) Hessian of the objective, full symmetric.
+    """
+
+    def __init__(self, pf: PointFunctions, T, S_rows: np.ndarray, A, Hf):
+        self.pf = pf
+        T = sp.csr_matrix(T)
+        T.sort_indices()
+        n_pts, nr = S_rows.shape
+        n_g, n_w = A.shape
+        nv = pf.nv
+        self.n_pts, self.n_g, self.n_w = n_pts, n_g, n_w
+        t_start, t_cols, t_vals = T.indptr, T.indices.astype(np.int64), T.data
+
+        def expand(trow):
+            """For point-input rows ``trow`` (array), the (index into trow, w col, coef) of their T entries."""
+            cnt = t_start[trow + 1] - t_start[trow]
+            which = np.repeat(np.arange(trow.size), cnt)
+            offs = np.arange(which.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            pos = t_start[trow][which] + offs
+            return which, t_cols[pos], t_vals[pos]
+
+        # --- Jacobian: entries (g row, w col, coef, source nz) --------------------
+        ja, jb = _csc_entries(pf.jac_sparsity)  # point rows (outputs), cols (inputs)
+        nnz_j = ja.size
+        q = np.repeat(np.arange(n_pts), nnz_j)
+        e = np.tile(np.arange(nnz_j), n_pts)
+        src = q * nnz_j + e
+        which, wc, coef = expand(q * nv + jb[e])
+        g_rows = S_rows[q[which], ja[e[which]]]
+        A = sp.coo_matrix(A)
+        rows = np.concatenate([g_rows, A.row.astype(np.int64)])
+        cols = np.concatenate([wc, A.col.astype(np.int64)])
+        keys = cols * n_g + rows
+        ukeys, inv = np.unique(keys, return_inverse=True)
+        self.jac_sparsity = ca.Sparsity.triplet(n_g, n_w, (ukeys % n_g).tolist(), (ukeys // n_g).tolist())
+        assert self.jac_sparsity.nnz() == ukeys.size
+        n_pt = g_rows.size
+        self.M_J = _to_casadi(sp.coo_matrix((coef, (inv[:n_pt], src[which])), shape=(ukeys.size, n_pts * nnz_j)))
+        a_nz = np.zeros(ukeys.size)
+        np.add.at(a_nz, inv[n_pt:], A.data)
+        self.a_nz = ca.DM(a_nz)
+
+        # --- Hessian (upper triangle): T_q' H_q T_q -------------------------------
+        ha, hb = _csc_entries(pf.hess_sparsity)
+        nnz_h = ha.size
+        q = np.repeat(np.arange(n_pts), nnz_h)
+        e = np.tile(np.arange(nnz_h), n_pts)
+        wa_i, wa_c, wa_v = expand(q * nv + ha[e])  # T entries of the row index
+        wb_i, wb_c, wb_v = expand(q * nv + hb[e])
+        # pair every T entry of row a with every T entry of row b of the same source nz
+        order_b = np.argsort(wb_i, kind="stable")
+        wb_i, wb_c, wb_v = wb_i[order_b], wb_c[order_b], wb_v[order_b]
+        b_start = np.searchsorted(wb_i, np.arange(q.size))
+        b_cnt = np.searchsorted(wb_i, np.arange(q.size), side="right") - b_start
+        rep = b_cnt[wa_i]
+        ia = np.repeat(np.arange(wa_i.size), rep)
+        offs = np.arange(ia.size) - np.repeat(np.cumsum(rep) - rep, rep)
+        ib = b_start[wa_i[ia]] + offs
+        src_nz = wa_i[ia]
+        r_, c_ = wa_c[ia], wb_c[ib]
+        val = wa_v[ia] * wb_v[ib]
+        keep = r_ <= c_
+        r_, c_, val, src_nz = r_[keep], c_[keep], val[keep], src_nz[keep]
+        src_h = q[src_nz] * nnz_h + e[src_nz]
+        Hf = sp.triu(sp.coo_matrix(Hf)).tocoo()
+        rows = np.concatenate([r_, Hf.row.astype(np.int64)])
+        cols = np.concatenate([c_, Hf.col.astype(np.int64)])
+        keys = cols * n_w + rows
+        ukeys, inv = np.unique(keys, return_inverse=True)
+        self.hess_sparsity = ca.Sparsity.triplet(n_w, n_w, (ukeys % n_w).tolist(), (ukeys // n_w).tolist())
+        n_pt = r_.size
+        self.M_H = _to_casadi(sp.coo_matrix((val, (inv[:n_pt], src_h)), shape=(ukeys.size, n_pts * nnz_h)))
+        hf_nz = np.zeros(ukeys.size)
+        np.add.at(hf_nz, inv[n_pt:], Hf.data)
+        self.hf_nz = ca.DM(hf_nz)
+        self.S_rows = S_rows
+
+    def functions(self, w: ca.MX, P: ca.MX, g: ca.MX, f: ca.MX, point_args, point_mu, pf: PointFunctions | None = None,
+                  parallelization: str = "serial") -> dict:
+        """nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` for the NLP (w, P, f, g).
+
+        ``point_args(w, P)`` gives the mapped point inputs (V, T, H, E, Pm) as MX;
+        ``point_mu(lam_g)`` the point multipliers (nr, n_pts).
+        """
+        pf = pf or self.pf
+        V, Tq, Hq, Eq, Pm = point_args
+        jmap = pf.jac.map(self.n_pts, parallelization)
+        jnz = ca.vec(jmap(V, Tq, Hq, Eq, Pm))
+        J = ca.MX(self.jac_sparsity, ca.mtimes(self.M_J, jnz) + self.a_nz)
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.n_g)
+        hmap = pf.hess.map(self.n_pts, parallelization)
+        hnz = ca.vec(hmap(V, point_mu(lam_g), Tq, Hq, Eq, Pm))
+        H = ca.MX(self.hess_sparsity, ca.mtimes(self.M_H, hnz) + lam_f * self.hf_nz)
+        return {
+            "grad_f": ca.Function("nlp_grad_f", [w, P], [f, ca.gradient(f, w)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [w, P], [g, J], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [w, P, lam_f, lam_g], [H],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        }
+
+
+def cache_dir() -> Path:
+    """Where compiled point functions are kept: ``$ANTIG_CACHE_DIR`` or ``~/.cache/antig``."""
+    root = os.environ.get("ANTIG_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "antig")
+    return Path(root) / "compiled"
+
+
+def compiled(pf: PointFunctions, flags: tuple[str, ...] = ("-O1",), verbose: bool = False) -> PointFunctions:
+    """The point functions compiled to C (gcc), loaded from the disk cache when present.
+
+    The cache key is the SHA-256 of the generated C source and the compiler flags, so any
+    change of the model structure, the settings that enter the point functions or CasADi's
+    code generator compiles anew; a parameter VALUE change does not (parameters are inputs).
+    """
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler (gcc/cc) found for compiled derivatives")
+    gen = ca.CodeGenerator("antig_point", {"with_header": False})
+    for fn in (pf.r, pf.jac, pf.hess):
+        gen.add(fn)
+    src = gen.dump()
+    key = hashlib.sha256((src + "|" + " ".join(flags)).encode()).hexdigest()[:20]
+    d = cache_dir()
+    so = d / f"point_{key}.so"
+    if not so.exists():
+        d.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=d) as tmp:
+            c_file = Path(tmp) / "point.c"
+            c_file.write_text(src)
+            out = Path(tmp) / "point.so"
+            cmd = [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"]
+            if verbose:
+                print("  compiling point derivatives:", " ".join(cmd), flush=True)
+            subprocess.run(cmd, check=True, capture_output=True)
+            os.replace(out, so)  # atomic: a crash leaves no half library in the cache
+    lib = str(so)
+    return PointFunctions(ca.external("point_r", lib), ca.external("point_jac", lib), ca.external("point_hess", lib),
+                          pf.jac_sparsity, pf.hess_sparsity, pf.nv, pf.nr)

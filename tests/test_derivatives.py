@@ -1,0 +1,141 @@
+"""The structured (and compiled) NLP derivatives of antig.ocp.derivatives against CasADi's
+automatic differentiation of the same NLP graph.
+
+Both are exact derivatives of the same function, so they agree to rounding: the structured
+path sums the same products in a different order (chain rule through the point inputs
+instead of through the MX graph). Entries reach ~1e11 at the test point (the wall laws'
+exponentials far from rest), so agreement is checked relative to the largest entry:
+1e-10 of it, ~1e6 ulps of the largest entry's magnitude -- far below any modelling error, far
+above rounding noise. A test point far from the optimum (random, O(1) scaled values)
+exercises every nonlinear term.
+"""
+
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from antig.model.dae import build_dae
+from antig.ocp.solve import load_optimization_problem
+from antig.ocp.transcription import build_transcription, make_solver
+
+REL_TOL = 1e-10
+
+
+@pytest.fixture(scope="module")
+def setup():
+    op = load_optimization_problem("ror-7g", 5)
+    dae = build_dae(op.problem.model, "beat-averaged")
+    t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
+    return op, dae, t0, t_end
+
+
+def _point(tr, seed=0):
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(0.6, 1.4, tr.n_w)
+    w = np.minimum(np.maximum(w, np.where(np.isfinite(tr.lbx), tr.lbx, -np.inf)), tr.ubx)
+    return w, tr.p_default.copy(), rng.normal(size=tr.n_g)
+
+
+def _automatic(tr, w, P, lam_f, lam_g):
+    x, p = tr.nlp["x"], tr.nlp["p"]
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", tr.n_g)
+    L = lf * tr.nlp["f"] + ca.dot(lg, tr.nlp["g"])
+    F = ca.Function("auto", [x, p, lf, lg], [tr.nlp["g"], ca.jacobian(tr.nlp["g"], x), ca.triu(ca.hessian(L, x)[0]),
+                                            ca.gradient(tr.nlp["f"], x)])
+    g, J, H, gf = F(w, P, lam_f, lam_g)
+    return np.array(g).ravel(), sp.csc_matrix(J.sparse()), sp.csc_matrix(H.sparse()), np.array(gf).ravel()
+
+
+def _compare(tr, mode="structured"):
+    w, P, lam_g = _point(tr)
+    lam_f = 0.7
+    g_a, J_a, H_a, gf_a = _automatic(tr, w, P, lam_f, lam_g)
+    o = tr.derivative_options(mode)
+    g_s, J_s = o["jac_g"](w, P)
+    H_s = o["hess_lag"](w, P, lam_f, lam_g)
+    _, gf_s = o["grad_f"](w, P)
+    J_s, H_s = sp.csc_matrix(J_s.sparse()), sp.csc_matrix(H_s.sparse())
+    assert np.max(np.abs(np.array(g_s).ravel() - g_a)) <= REL_TOL * np.max(np.abs(g_a))
+    assert abs(J_s - J_a).max() <= REL_TOL * abs(J_a).max()
+    assert abs(H_s - H_a).max() <= REL_TOL * abs(H_a).max()
+    assert np.max(np.abs(np.array(gf_s).ravel() - gf_a)) <= REL_TOL * max(np.max(np.abs(gf_a)), 1.0)
+    # the Hessian pattern is an upper triangle (IPOPT's convention via CasADi)
+    assert sp.tril(H_s, -1).nnz == 0
+
+
+@pytest.mark.parametrize("variant", [
+    {},
+    {"elastic": True},
+    {"objective": "peak"},
+    {"objective": "effort-l1"},
+    {"bladders": "separate"},
+    {"g_as_decision": True},
+])
+def test_structured_equals_automatic(setup, variant):
+    from dataclasses import replace
+
+    op, dae, t0, t_end = setup
+    st = op.settings
+    kw = {}
+    for k in ("objective", "bladders"):
+        if k in variant:
+            st = replace(st, **{k: variant[k]})
+    for k in ("elastic", "g_as_decision"):
+        if k in variant:
+            kw[k] = variant[k]
+    tr = build_transcription(dae, op.problem.profile, st, t0, t_end, **kw)
+    _compare(tr)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
+def test_compiled_equals_automatic_and_is_cached(setup, tmp_path, monkeypatch):
+    from antig.ocp import derivatives
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    op, dae, t0, t_end = setup
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    _compare(tr, "compiled")
+    libs = list(derivatives.cache_dir().glob("point_*.so"))
+    assert len(libs) == 1
+    # a second build of the same structure (new parameter values do not matter) reuses it
+    stamp = libs[0].stat().st_mtime_ns
+    tr2 = build_transcription(dae.with_parameters(**{"walls.arteries.A": 0.9 * dae.p_values[0] + 0.1}),
+                              op.problem.profile, op.settings, t0, t_end)
+    tr2.derivative_options("compiled")
+    assert [p.stat().st_mtime_ns for p in derivatives.cache_dir().glob("point_*.so")] == [stamp]
+
+
+def test_modes_reach_the_same_optimum(setup):
+    """IPOPT with structured and with automatic derivatives: the same optimum (same
+    iterates up to rounding, so the same objective to IPOPT's tolerance 1e-6 relative)."""
+    op, dae, t0, t_end = setup
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    lbg, ubg = tr.signal_bounds(op.settings.min_mmHg - 30.0, tr.active_mask())
+    x0 = np.clip(np.concatenate([np.ones(tr.n_w)]), tr.lbx, tr.ubx)
+    sols = {}
+    for mode in ("structured", "automatic"):
+        S = make_solver(tr, derivatives=mode)
+        sol = S(x0=x0, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+        assert S.stats()["success"], (mode, S.stats()["return_status"])
+        sols[mode] = float(sol["f"])
+    assert sols["structured"] == pytest.approx(sols["automatic"], rel=1e-6)
+
+
+def test_unknown_mode_is_a_clear_error(setup):
+    op, dae, t0, t_end = setup
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    with pytest.raises(ValueError, match="unknown derivatives 'fast'"):
+        tr.derivative_options("fast")
+
+
+def test_problem_file_selects_the_mode():
+    from antig.problem import ProblemFileError
+
+    op = load_optimization_problem("ror-7g", 5, overrides={"solver.derivatives": "compiled"})
+    assert op.settings.derivatives == "compiled"
+    assert load_optimization_problem("ror-7g", 5).settings.derivatives == "structured"
+    with pytest.raises(ProblemFileError, match="derivatives"):
+        load_optimization_problem("ror-7g", 5, overrides={"solver.derivatives": "fast"})
