@@ -957,6 +957,9 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         # invariant); regularising it from the start avoids ~15 wasted factorisations
         # per iteration of IPOPT's inertia correction
         "ipopt.perturb_always_cd": "yes",
+        # METIS nested dissection: ~10 % less MUMPS time per iteration than its automatic
+        # choice on this banded KKT (ror-7g at 100 and 300 intervals; benchmarks/README.md)
+        "ipopt.mumps_pivot_order": 5,
         "print_time": False,
     }
     if warm_start:
