@@ -184,7 +184,13 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     nodes, weights : ndarray
-        Exact for polynomials of degree ``2 n - 1``.
+        Arrays of shape ``(n,)``, exact for polynomials of degree ``2 n - 1``
+        (dimensionless; cached, do not modify them).
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not a positive integer.
     """
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"number of Gauss-Legendre nodes must be a positive integer, got {n!r}")
@@ -211,28 +217,52 @@ def strain_energy(I2, A, B):
 
     Parameters
     ----------
-    I2 : float, array or casadi expression
-        Second strain invariant (3 in the undeformed state).
+    I2 : float, ndarray or casadi expression
+        Second strain invariant (3 in the undeformed state), dimensionless.
     A : float or casadi expression
         Dimensionless stiffening constant, A > 0.
     B : float or casadi expression
-        Stiffness, in pressure units (the energy is per unit undeformed volume).
+        Stiffness, in pressure units (the energy is per unit undeformed volume; antig's
+        model: mmHg, the seed's table: dyn/cm^2).
 
     Returns
     -------
-    Same kind as the inputs: energy density in the unit of ``B``.
+    float, ndarray or casadi expression
+        Same kind as the inputs: energy density in the unit of ``B``.
     """
     xp = _xp(I2, A, B)
     return _num(B / (2 * A) * (xp.exp(A * (I2 - 3)) - 1))
 
 
 def tube_invariant_I2(lam):
-    """I2 of the plane-strain tube, 1 + lambda^2 + lambda^-2, at circumferential stretch lambda."""
+    """I2 of the plane-strain tube, 1 + lambda^2 + lambda^-2, at circumferential stretch lambda.
+
+    Parameters
+    ----------
+    lam : float, ndarray or casadi expression
+        Circumferential stretch R/r (> 0), dimensionless.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        I2, dimensionless (3 at lambda = 1); same kind as ``lam``.
+    """
     return 1 + lam**2 + lam**-2
 
 
 def sphere_invariant_I2(lam):
-    """I2 of the equibiaxially stretched sphere wall, lambda^4 + 2 lambda^-2."""
+    """I2 of the equibiaxially stretched sphere wall, lambda^4 + 2 lambda^-2.
+
+    Parameters
+    ----------
+    lam : float, ndarray or casadi expression
+        Circumferential stretch R/r (> 0), dimensionless.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        I2, dimensionless (3 at lambda = 1); same kind as ``lam``.
+    """
     return lam**4 + 2 * lam**-2
 
 
@@ -241,14 +271,16 @@ def tube_integrand(lam, A):
 
     Parameters
     ----------
-    lam : float, array or casadi expression
+    lam : float, ndarray or casadi expression
         Circumferential stretch R/r (> 0).
     A : float or casadi expression
-        Stiffening constant.
+        Stiffening constant (dimensionless).
 
     Returns
     -------
-    The integrand, dimensionless (multiply by B for pressure per unit stretch).
+    float, ndarray or casadi expression
+        The integrand, dimensionless (multiply by B for pressure per unit stretch); same
+        kind as the inputs.
     """
     xp = _xp(lam, A)
     return _num((1 + lam**2) / lam**3 * xp.exp(A * (lam**2 + lam**-2 - 2)))
@@ -259,14 +291,16 @@ def sphere_integrand(lam, A):
 
     Parameters
     ----------
-    lam : float, array or casadi expression
+    lam : float, ndarray or casadi expression
         Circumferential stretch R/r (> 0).
     A : float or casadi expression
-        Stiffening constant.
+        Stiffening constant (dimensionless).
 
     Returns
     -------
-    The integrand, dimensionless (multiply by B for pressure per unit stretch).
+    float, ndarray or casadi expression
+        The integrand, dimensionless (multiply by B for pressure per unit stretch); same
+        kind as the inputs.
     """
     xp = _xp(lam, A)
     return _num(2 * (1 + lam**-3) * xp.exp(A * (lam**4 + 2 * lam**-2 - 3)))
@@ -278,12 +312,15 @@ def tube_outer_radius(R1, r1, r2):
 
     Parameters
     ----------
-    R1 : deformed inner radius.
-    r1, r2 : undeformed inner and outer radii (r2 > r1 > 0).
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii (r2 > r1 > 0), in the unit of ``R1``.
 
     Returns
     -------
-    R2 = sqrt(R1^2 + r2^2 - r1^2), in the unit of the radii.
+    float, ndarray or casadi expression
+        R2 = sqrt(R1^2 + r2^2 - r1^2), in the unit of the radii.
     """
     return _num(r2 * _tube_outer_stretch(R1, r1, r2))
 
@@ -305,19 +342,54 @@ def sphere_outer_radius(R1, r1, r2):
 
     Parameters
     ----------
-    R1 : deformed inner radius.
-    r1, r2 : undeformed inner and outer radii (r2 > r1 > 0).
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii (r2 > r1 > 0), in the unit of ``R1``.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        R2, in the unit of the radii.
     """
     return _num(r2 * _sphere_outer_stretch(R1, r1, r2))
 
 
 def tube_stretches(R1, r1, r2):
-    """Inner and outer circumferential stretches (lambda1, lambda2) of the tube."""
+    """Inner and outer circumferential stretches (lambda1, lambda2) of the tube.
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii (r2 > r1 > 0), in the unit of ``R1``.
+
+    Returns
+    -------
+    lambda1, lambda2 : float, ndarray or casadi expression
+        R1/r1 and R2/r2 with R2 = sqrt(R1^2 + r2^2 - r1^2), dimensionless (lambda1 >= lambda2 >= 1 in
+        inflation).
+    """
     return R1 / r1, _num(_tube_outer_stretch(R1, r1, r2))
 
 
 def sphere_stretches(R1, r1, r2):
-    """Inner and outer circumferential stretches (lambda1, lambda2) of the sphere."""
+    """Inner and outer circumferential stretches (lambda1, lambda2) of the sphere.
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii (r2 > r1 > 0), in the unit of ``R1``.
+
+    Returns
+    -------
+    lambda1, lambda2 : float, ndarray or casadi expression
+        R1/r1 and R2/r2 with R2 = (R1^3 + r2^3 - r1^3)^(1/3), dimensionless (lambda1 >= lambda2 >= 1 in
+        inflation).
+    """
     return R1 / r1, _num(_sphere_outer_stretch(R1, r1, r2))
 
 
@@ -330,21 +402,22 @@ def tube_pressure(R1, r1, r2, A, B, nodes: int = TUBE_NODES):
 
     Parameters
     ----------
-    R1 : float, array or casadi expression
-        Deformed inner radius.
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
     r1, r2 : float or casadi expression
         Undeformed inner and outer radii (same length unit as R1).
     A : float or casadi expression
         Dimensionless stiffening constant.
     B : float or casadi expression
-        Stiffness; the result is in its unit (e.g. dyn/cm^2).
+        Stiffness; the result is in its unit (antig's model: mmHg; the seed: dyn/cm^2).
     nodes : int, optional
         Gauss-Legendre nodes (default :data:`TUBE_NODES`).
 
     Returns
     -------
-    Transmural pressure, positive in inflation (R1 > r1), negative in compression,
-    exactly 0 at R1 = r1.
+    float, ndarray or casadi expression
+        Transmural pressure in the unit of B, positive in inflation (R1 > r1), negative
+        in compression, exactly 0 at R1 = r1.
     """
     lam1, lam2 = tube_stretches(R1, r1, r2)
     return _num(B * _integrate(lambda lam: tube_integrand(lam, A), lam2, lam1, nodes))
@@ -357,18 +430,20 @@ def sphere_pressure(R1, r1, r2, A, B, nodes: int = SPHERE_NODES):
 
     Parameters
     ----------
-    R1 : float, array or casadi expression
-        Deformed inner (cavity) radius.
+    R1 : float, ndarray or casadi expression
+        Deformed inner (cavity) radius (antig: cm).
     r1, r2 : float or casadi expression
-        Undeformed inner and outer radii.
+        Undeformed inner and outer radii, in the unit of ``R1``.
     A, B : float or casadi expression
-        Material constants; the result is in the unit of B.
+        Material constants: A dimensionless, B a pressure (antig: mmHg); the result is
+        in the unit of B.
     nodes : int, optional
         Gauss-Legendre nodes (default :data:`SPHERE_NODES`).
 
     Returns
     -------
-    Transmural pressure in the unit of B.
+    float, ndarray or casadi expression
+        Transmural pressure in the unit of B (0 at R1 = r1).
     """
     lam1, lam2 = sphere_stretches(R1, r1, r2)
     return _num(B * _integrate(lambda lam: sphere_integrand(lam, A), lam2, lam1, nodes))
@@ -380,9 +455,21 @@ def tube_dp_dR1(R1, r1, r2, A, B):
     B [f(lambda1)/r1 - f(lambda2) R1/(r2 R2)] with f the tube integrand; no quadrature
     error at all, so it also checks the derivative of :func:`tube_pressure`.
 
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Deformed inner radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, a pressure (antig: mmHg; the seed: dyn/cm^2).
+
     Returns
     -------
-    Pressure per unit radius (unit of B per length unit).
+    float, ndarray or casadi expression
+        Pressure per unit radius (unit of B per length unit, e.g. mmHg/cm).
     """
     lam1, lam2 = tube_stretches(R1, r1, r2)
     R2 = tube_outer_radius(R1, r1, r2)
@@ -393,6 +480,22 @@ def sphere_dp_dR1(R1, r1, r2, A, B):
     """Exact dp/dR1 of the quasi-static sphere law by the Leibniz rule.
 
     B [g(lambda1)/r1 - g(lambda2) R1^2/(r2 R2^2)] with g the sphere integrand.
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Deformed inner (cavity) radius (antig: cm).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, a pressure (antig: mmHg).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Pressure per unit radius (unit of B per length unit, e.g. mmHg/cm).
     """
     lam1, lam2 = sphere_stretches(R1, r1, r2)
     R2 = sphere_outer_radius(R1, r1, r2)
@@ -410,9 +513,17 @@ def tube_inertia_pressure(R1, dR1, d2R1, r1, r2, rho_w):
 
     Parameters
     ----------
-    R1, dR1, d2R1 : inner radius and its first and second time derivatives.
-    r1, r2 : undeformed radii.
-    rho_w : wall density (g/cm^3 with cm and s gives dyn/cm^2).
+    R1, dR1, d2R1 : float, ndarray or casadi expression
+        Inner radius and its first and second time derivatives (e.g. cm, cm/s, cm/s^2).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    rho_w : float or casadi expression
+        Wall density (g/cm^3 with cm and s gives dyn/cm^2).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Inertia pressure, in density times length^2/time^2 (dyn/cm^2 for CGS inputs).
     """
     xp = _xp(R1, dR1, d2R1, r1, r2, rho_w)
     R2 = tube_outer_radius(R1, r1, r2)
@@ -427,6 +538,20 @@ def sphere_inertia_pressure(R1, dR1, d2R1, r1, r2, rho_w):
 
     rho_w [R1 R1'' (1 - R1/R2) + R1'^2 (3/2 - 2 R1/R2 + R1^4/(2 R2^4))]; the
     Rayleigh-Plesset inertia as R2 -> infinity.
+
+    Parameters
+    ----------
+    R1, dR1, d2R1 : float, ndarray or casadi expression
+        Inner radius and its first and second time derivatives (e.g. cm, cm/s, cm/s^2).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    rho_w : float or casadi expression
+        Wall density (g/cm^3 with cm and s gives dyn/cm^2).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Inertia pressure, in density times length^2/time^2 (dyn/cm^2 for CGS inputs).
     """
     R2 = sphere_outer_radius(R1, r1, r2)
     q = R1 / R2
@@ -434,14 +559,62 @@ def sphere_inertia_pressure(R1, dR1, d2R1, r1, r2, rho_w):
 
 
 def tube_transmural_pressure(R1, dR1, d2R1, r1, r2, A, B, rho_w, nodes: int = TUBE_NODES):
-    """Full tube law: quasi-static pressure plus wall inertia (p1 - p2, unit of B)."""
+    """Full tube law: quasi-static pressure plus wall inertia (p1 - p2, unit of B).
+
+    :func:`tube_pressure` + :func:`tube_inertia_pressure`. The two parts share one unit only
+    if the inputs are consistent (CGS: cm, s, g/cm^3 and B in dyn/cm^2 give dyn/cm^2).
+
+    Parameters
+    ----------
+    R1, dR1, d2R1 : float, ndarray or casadi expression
+        Inner radius and its first and second time derivatives (e.g. cm, cm/s, cm/s^2).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, a pressure (e.g. dyn/cm^2).
+    rho_w : float or casadi expression
+        Wall density (e.g. g/cm^3).
+    nodes : int, optional
+        Gauss-Legendre nodes (default :data:`TUBE_NODES`).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure p1 - p2, in the unit of B.
+    """
     return _num(
         tube_pressure(R1, r1, r2, A, B, nodes) + tube_inertia_pressure(R1, dR1, d2R1, r1, r2, rho_w)
     )
 
 
 def sphere_transmural_pressure(R1, dR1, d2R1, r1, r2, A, B, rho_w, nodes: int = SPHERE_NODES):
-    """Full sphere law: quasi-static pressure plus wall inertia (p1 - p2, unit of B)."""
+    """Full sphere law: quasi-static pressure plus wall inertia (p1 - p2, unit of B).
+
+    :func:`sphere_pressure` + :func:`sphere_inertia_pressure`. The two parts share one unit only
+    if the inputs are consistent (CGS: cm, s, g/cm^3 and B in dyn/cm^2 give dyn/cm^2).
+
+    Parameters
+    ----------
+    R1, dR1, d2R1 : float, ndarray or casadi expression
+        Inner radius and its first and second time derivatives (e.g. cm, cm/s, cm/s^2).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, in the unit of ``R1``.
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, a pressure (e.g. dyn/cm^2).
+    rho_w : float or casadi expression
+        Wall density (e.g. g/cm^3).
+    nodes : int, optional
+        Gauss-Legendre nodes (default :data:`SPHERE_NODES`).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure p1 - p2, in the unit of B.
+    """
     return _num(
         sphere_pressure(R1, r1, r2, A, B, nodes)
         + sphere_inertia_pressure(R1, dR1, d2R1, r1, r2, rho_w)
@@ -453,6 +626,24 @@ def tube_wall_frequency(R1, r1, r2, A, B, rho_w):
 
     Linearising the tube law about R1: rho_w R1 ln(R2/R1) dR1'' = -(dp/dR1) dR1, so
     f = sqrt((dp/dR1) / (rho_w R1 ln(R2/R1))) / (2 pi). CGS inputs give Hz.
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Inner radius about which to linearise, cm.
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii, cm.
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, dyn/cm^2.
+    rho_w : float or casadi expression
+        Wall density, g/cm^3.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Frequency in Hz (for CGS inputs).
     """
     xp = _xp(R1, r1, r2, A, B, rho_w)
     R2 = tube_outer_radius(R1, r1, r2)
@@ -465,12 +656,43 @@ def vessel_volume(R1, n_vessels, length):
     """Blood volume of ``n_vessels`` identical tubes of inner radius R1 and length L.
 
     V = n pi R1^2 L (length^3, e.g. cm^3 = mL).
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Inner radius of each vessel (antig: cm).
+    n_vessels : float or casadi expression
+        Number of parallel identical vessels (need not be an integer).
+    length : float or casadi expression
+        Vessel length, in the unit of ``R1``.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Total volume, in length^3 (cm^3 = mL).
     """
     return _num(n_vessels * math.pi * R1**2 * length)
 
 
 def vessel_radius(V, n_vessels, length):
-    """Inner radius of each of ``n_vessels`` identical tubes holding volume V in all."""
+    """Inner radius of each of ``n_vessels`` identical tubes holding volume V in all.
+
+    R1 = sqrt(V / (n pi L)), the inverse of :func:`vessel_volume`.
+
+    Parameters
+    ----------
+    V : float, ndarray or casadi expression
+        Total volume (antig: mL = cm^3).
+    n_vessels : float or casadi expression
+        Number of parallel identical vessels.
+    length : float or casadi expression
+        Vessel length (antig: cm).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Inner radius, in the length unit (cm).
+    """
     xp = _xp(V, n_vessels, length)
     return _num(xp.sqrt(V / (n_vessels * math.pi * length)))
 
@@ -480,26 +702,80 @@ def vessel_pressure_from_volume(V, n_vessels, length, r1, r2, A, B, nodes: int =
 
     Parameters
     ----------
-    V : compartment volume (length^3).
-    n_vessels : number of parallel identical vessels.
-    length : vessel length.
-    r1, r2, A, B : wall geometry and material (see :func:`tube_pressure`).
+    V : float, ndarray or casadi expression
+        Compartment volume, in length^3 (antig: mL = cm^3).
+    n_vessels : float or casadi expression
+        Number of parallel identical vessels.
+    length : float or casadi expression
+        Vessel length (antig: cm).
+    r1, r2, A, B : float or casadi expression
+        Wall geometry and material (see :func:`tube_pressure`): undeformed inner and
+        outer radii (cm), stiffening constant (dimensionless), stiffness (a pressure,
+        antig: mmHg).
+    nodes : int, optional
+        Gauss-Legendre nodes (default :data:`TUBE_NODES`).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure, in the unit of B.
     """
     return tube_pressure(vessel_radius(V, n_vessels, length), r1, r2, A, B, nodes)
 
 
 def sphere_volume(R1):
-    """Cavity volume 4/3 pi R1^3 of a sphere of inner radius R1."""
+    """Cavity volume 4/3 pi R1^3 of a sphere of inner radius R1.
+
+    Parameters
+    ----------
+    R1 : float, ndarray or casadi expression
+        Inner radius (antig: cm).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Volume, in length^3 (cm^3 = mL).
+    """
     return _num(4.0 / 3.0 * math.pi * R1**3)
 
 
 def sphere_radius(V):
-    """Inner radius of a spherical cavity of volume V."""
+    """Inner radius of a spherical cavity of volume V.
+
+    Parameters
+    ----------
+    V : float, ndarray or casadi expression
+        Cavity volume (antig: mL = cm^3).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        (3 V / (4 pi))^(1/3), in the length unit (cm).
+    """
     return _num((3.0 * V / (4.0 * math.pi)) ** (1.0 / 3.0))
 
 
 def ventricle_pressure_from_volume(V, r1, r2, A, B, nodes: int = SPHERE_NODES):
-    """Quasi-static transmural pressure of the spherical ventricle at cavity volume V."""
+    """Quasi-static transmural pressure of the spherical ventricle at cavity volume V.
+
+    Parameters
+    ----------
+    V : float, ndarray or casadi expression
+        Cavity volume (antig: mL = cm^3).
+    r1, r2 : float or casadi expression
+        Undeformed inner and outer radii of the wall (antig: cm).
+    A : float or casadi expression
+        Dimensionless stiffening constant.
+    B : float or casadi expression
+        Stiffness, a pressure (antig: mmHg).
+    nodes : int, optional
+        Gauss-Legendre nodes (default :data:`SPHERE_NODES`).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure (cavity minus outside), in the unit of B.
+    """
     return sphere_pressure(sphere_radius(V), r1, r2, A, B, nodes)
 
 
@@ -511,14 +787,16 @@ def compliance(pressure_of_volume: Callable, V, *params):
     pressure_of_volume : callable
         ``p = pressure_of_volume(V, *params)`` built from casadi-compatible operations
         (any law of this module).
-    V : float, array or casadi expression
-        Volume(s) at which to evaluate.
+    V : float, ndarray or casadi expression
+        Volume(s) at which to evaluate (e.g. mL).
     *params : float or casadi expression
         The remaining arguments of the law.
 
     Returns
     -------
-    Compliance in volume per pressure unit, same kind as V.
+    float, ndarray or casadi expression
+        Compliance in volume per pressure unit (e.g. mL/mmHg), same kind and shape as V
+        (a casadi expression if any input is symbolic).
 
     Examples
     --------
@@ -545,9 +823,18 @@ def s_law_pressure(kappa, rho, c0):
 
     Parameters
     ----------
-    kappa : area ratio A/A0 (> 0).
-    rho : blood density.
-    c0 : small-disturbance wave speed (rho c0^2 gives the pressure unit).
+    kappa : float, ndarray or casadi expression
+        Area ratio A/A0 (> 0), dimensionless.
+    rho : float or casadi expression
+        Blood density (e.g. g/cm^3).
+    c0 : float or casadi expression
+        Small-disturbance wave speed (e.g. cm/s; rho c0^2 gives the pressure unit,
+        dyn/cm^2).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure, in the unit of rho c0^2.
     """
     xp = _xp(kappa, rho, c0)
     # fmin() keeps the log branch finite where it is not selected (casadi and numpy
@@ -564,9 +851,22 @@ def power_law_pressure(kappa, K, m, n):
 
     Parameters
     ----------
-    kappa : area ratio A/A0 (> 0).
-    K : stiffness in pressure units.
-    m, n : exponents (checked when numeric).
+    kappa : float, ndarray or casadi expression
+        Area ratio A/A0 (> 0), dimensionless.
+    K : float or casadi expression
+        Stiffness, in pressure units (e.g. mmHg).
+    m, n : float or casadi expression
+        Dimensionless exponents (checked when numeric).
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure, in the unit of K.
+
+    Raises
+    ------
+    ValueError
+        If numeric ``m`` is not > 0 or numeric ``n`` is not in (-2, 0).
     """
     if not _is_symbolic(m, n):
         if not m > 0:
@@ -587,14 +887,19 @@ def collapsible_vein_volume(p, V0, C0, Vmax):
 
     Parameters
     ----------
-    p : transmural pressure (unit of 1/C0 per volume).
-    V0 : unstressed volume (> 0).
-    C0 : compliance at p = 0 (volume per pressure, > 0).
-    Vmax : maximal distending volume above V0 (> 0).
+    p : float, ndarray or casadi expression
+        Transmural pressure (antig: mmHg; the unit of V0 / C0).
+    V0 : float or casadi expression
+        Unstressed volume (> 0; antig: mL).
+    C0 : float or casadi expression
+        Compliance at p = 0 (volume per pressure, > 0; antig: mL/mmHg).
+    Vmax : float or casadi expression
+        Maximal distending volume above V0 (> 0), in the unit of V0.
 
     Returns
     -------
-    Volume, in the unit of V0.
+    float, ndarray or casadi expression
+        Volume, in the unit of V0.
     """
     xp = _xp(p, V0, C0, Vmax)
     distended = V0 + 2 * Vmax / math.pi * _atan(xp, math.pi * C0 * p / (2 * Vmax))
@@ -608,6 +913,22 @@ def collapsible_vein_pressure(V, V0, C0, Vmax):
     p = (2 Vmax/(pi C0)) tan(pi (V - V0)/(2 Vmax)) for V >= V0 (valid for
     V < V0 + Vmax), and p = (V0/C0) ln(V/V0) for V < V0. See
     :func:`collapsible_vein_volume`.
+
+    Parameters
+    ----------
+    V : float, ndarray or casadi expression
+        Compartment volume (> 0; antig: mL).
+    V0 : float or casadi expression
+        Unstressed volume (> 0), in the unit of V.
+    C0 : float or casadi expression
+        Compliance at p = 0 (volume per pressure, > 0; antig: mL/mmHg).
+    Vmax : float or casadi expression
+        Maximal distending volume above V0 (> 0), in the unit of V.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        Transmural pressure, in the unit of V0 / C0 (antig: mmHg).
     """
     xp = _xp(V, V0, C0, Vmax)
     distended = 2 * Vmax / (math.pi * C0) * xp.tan(math.pi * (V - V0) / (2 * Vmax))
