@@ -44,16 +44,22 @@ def tube_stretch_at_pressure(p_mmHg: float, h_over_r: float, A: float, B_mmHg: f
     p_mmHg : float
         Transmural pressure, mmHg.
     h_over_r : float
-        Undeformed wall thickness over inner radius.
+        Undeformed wall thickness over inner radius (dimensionless).
     A : float
-        Stiffening constant.
+        Stiffening constant (dimensionless).
     B_mmHg : float
         Stiffness, mmHg.
 
     Returns
     -------
     float
-        The stretch (bracketed root in [0.2, 10]).
+        The stretch, dimensionless (bracketed root in [0.2, 10]).
+
+    Raises
+    ------
+    ValueError
+        From :func:`scipy.optimize.brentq` if the pressure is not reached within the
+        bracket.
     """
     f = lambda lam: walls.tube_pressure(lam, 1.0, 1.0 + h_over_r, A, B_mmHg) - p_mmHg  # noqa: E731
     return brentq(f, 0.2, 10.0, xtol=1e-14, rtol=1e-14, maxiter=500)
@@ -64,6 +70,22 @@ def tube_distensibility(p_mmHg: float, h_over_r: float, A: float, B_mmHg: float)
 
     V is proportional to R1^2, so (1/V) dV/dp = 2 / (R1 dp/dR1) with the exact Leibniz
     derivative of the tube law.
+
+    Parameters
+    ----------
+    p_mmHg : float
+        Transmural pressure, mmHg.
+    h_over_r : float
+        Undeformed wall thickness over inner radius (dimensionless).
+    A : float
+        Stiffening constant (dimensionless).
+    B_mmHg : float
+        Stiffness, mmHg.
+
+    Returns
+    -------
+    float
+        Distensibility, 1/mmHg.
     """
     lam = tube_stretch_at_pressure(p_mmHg, h_over_r, A, B_mmHg)
     return 2.0 / (lam * walls.tube_dp_dR1(lam, 1.0, 1.0 + h_over_r, A, B_mmHg))
@@ -71,7 +93,19 @@ def tube_distensibility(p_mmHg: float, h_over_r: float, A: float, B_mmHg: float)
 
 @dataclass(frozen=True)
 class TubeTarget:
-    """Calibration target of one compartment: volume at its operating pressure."""
+    """Calibration target of one compartment: volume at its operating pressure.
+
+    Attributes
+    ----------
+    name : str
+        Compartment name.
+    volume_mL : float
+        Target volume, mL.
+    pressure_mmHg : float
+        Operating transmural pressure (> 0, distended), mmHg.
+    h_over_r : float
+        Undeformed wall thickness over inner radius (dimensionless).
+    """
 
     name: str
     volume_mL: float
@@ -80,20 +114,51 @@ class TubeTarget:
 
 
 def group_compliance(targets: list[TubeTarget], A: float, B_mmHg: float) -> float:
-    """Total compliance (mL/mmHg) of a wall group's compartments at their targets."""
+    """Total compliance (mL/mmHg) of a wall group's compartments at their targets.
+
+    The sum over targets of volume x distensibility at the target pressure.
+
+    Parameters
+    ----------
+    targets : list of TubeTarget
+        The group's compartments.
+    A : float
+        The group's stiffening constant (dimensionless).
+    B_mmHg : float
+        The group's stiffness, mmHg.
+
+    Returns
+    -------
+    float
+        Compliance, mL/mmHg.
+    """
     return sum(t.volume_mL * tube_distensibility(t.pressure_mmHg, t.h_over_r, A, B_mmHg) for t in targets)
 
 
 def fit_group_stiffness(targets: list[TubeTarget], A: float, compliance_mL_per_mmHg: float) -> float:
     """B (mmHg) giving the group's compartments the total compliance asked for.
 
+    The root is taken on the stiff side of the compliance maximum over B in
+    [1, 1e6] mmHg (the physiological branch; compliance is not monotone in B).
+
     Parameters
     ----------
     targets : list of TubeTarget
+        The group's compartments with their volumes and operating pressures.
     A : float
         The group's stiffening constant (held fixed).
     compliance_mL_per_mmHg : float
-        Target total compliance at the targets' operating pressures.
+        Target total compliance at the targets' operating pressures, mL/mmHg.
+
+    Returns
+    -------
+    float
+        The stiffness B, mmHg.
+
+    Raises
+    ------
+    ValueError
+        If no B in [1, 1e6] mmHg reaches the target compliance with this A.
     """
     # Compliance is not monotone in B: a very soft wall sits far up the exponential
     # (large stretch, stiffened), a very stiff one barely stretches. The physiological
@@ -112,13 +177,53 @@ def fit_group_stiffness(targets: list[TubeTarget], A: float, compliance_mL_per_m
 
 
 def vessel_count(target: TubeTarget, radius_cm: float, length_cm: float, A: float, B_mmHg: float) -> float:
-    """Equivalent number of identical vessels giving the target volume at its pressure."""
+    """Equivalent number of identical vessels giving the target volume at its pressure.
+
+    Parameters
+    ----------
+    target : TubeTarget
+        Volume (mL) and operating transmural pressure (mmHg) of the compartment.
+    radius_cm : float
+        Undeformed inner radius of one vessel, cm.
+    length_cm : float
+        Vessel length, cm.
+    A : float
+        Stiffening constant (dimensionless).
+    B_mmHg : float
+        Stiffness, mmHg.
+
+    Returns
+    -------
+    float
+        The vessel count (not rounded to an integer).
+    """
     lam = tube_stretch_at_pressure(target.pressure_mmHg, target.h_over_r, A, B_mmHg)
     return target.volume_mL / (math.pi * (lam * radius_cm) ** 2 * length_cm)
 
 
 def sphere_stiffness_for(volume_mL: float, pressure_mmHg: float, radius_cm: float, thickness_cm: float, A: float) -> float:
-    """B (mmHg) of the spherical ventricle that holds ``volume_mL`` at ``pressure_mmHg``."""
+    """B (mmHg) of the spherical ventricle that holds ``volume_mL`` at ``pressure_mmHg``.
+
+    The sphere law is linear in B, so B = p / p(V; B = 1).
+
+    Parameters
+    ----------
+    volume_mL : float
+        Cavity volume, mL.
+    pressure_mmHg : float
+        Transmural pressure at that volume, mmHg.
+    radius_cm : float
+        Undeformed cavity radius, cm.
+    thickness_cm : float
+        Undeformed wall thickness, cm.
+    A : float
+        Stiffening constant (dimensionless).
+
+    Returns
+    -------
+    float
+        The stiffness B, mmHg.
+    """
     per_B = walls.ventricle_pressure_from_volume(volume_mL, radius_cm, radius_cm + thickness_cm, A, 1.0)
     return pressure_mmHg / per_B
 
@@ -140,13 +245,24 @@ def calibrate_model(spec, volume_targets: dict[str, float], group_compliance_tar
         Resting volume (mL) of each strain-energy compartment to calibrate.
     group_compliance_targets : dict of str to float
         Total compliance (mL/mmHg) of each wall group's distended compartments.
+    iterations : int, optional
+        Largest number of rest-state / refit rounds (default 30).
+    tol : float, optional
+        Stop when no vessel count changes by more than this relative amount in a round
+        (default 1e-9).
 
     Returns
     -------
     spec : ModelSpec
         The calibrated model.
     report : dict
-        Per compartment: operating pressure, volume, compliance; per group: B.
+        Per compartment: operating pressure (mmHg), volume (mL), vessel count; per group:
+        B (mmHg) and the target compliance (mL/mmHg).
+
+    Raises
+    ------
+    ValueError
+        From :func:`fit_group_stiffness` when a group's target compliance is out of reach.
     """
     from dataclasses import replace
 

@@ -27,8 +27,15 @@ def undeformed_volume(c: Compartment, tone=1.0):
     Parameters
     ----------
     c : Compartment
+        The compartment (strain-energy or linear law).
     tone : float or casadi expression
-        Radius multiplier of venous tone.
+        Radius multiplier of venous tone (1 at rest).
+
+    Returns
+    -------
+    float or casadi expression
+        n pi (r1 tone)^2 L for the tube laws, the unstressed volume for the linear law;
+        mL.
     """
     if c.law == "linear":
         return c.unstressed_volume
@@ -41,12 +48,19 @@ def transmural_pressure(c: Compartment, V, A=None, B=None, tone=1.0):
     Parameters
     ----------
     c : Compartment
+        The compartment; its ``law`` selects the tube, collapsible-tube or linear law.
     V : casadi expression or float
         Volume, mL.
     A, B : casadi expression or float
-        Wall constants of its group (B in mmHg); unused by the linear law.
+        Wall constants of its group (A dimensionless, B in mmHg); unused by the linear law.
     tone : casadi expression or float
         Venous-tone radius multiplier.
+
+    Returns
+    -------
+    casadi expression or float
+        Transmural pressure, mmHg (a casadi expression for the collapsible-tube law, which
+        switches branch with ``if_else``).
     """
     if c.law == "linear":
         return (V - c.unstressed_volume) / c.compliance

@@ -85,6 +85,7 @@ class CirculationDAE:
     Attributes
     ----------
     spec : ModelSpec
+        The model it was built from.
     fidelity : str
         ``"beat-averaged"`` or ``"pulsatile"``.
     t, x, z, u, p : casadi.SX
@@ -92,13 +93,24 @@ class CirculationDAE:
     ode, alg : casadi.SX
         Right-hand side and algebraic residuals.
     x_names, z_names, u_names, p_names : list of str
+        Names of the entries of ``x``, ``z``, ``u`` and ``p``.
     x_units, z_units, u_units : list of str
+        Their units (``"mL"``, ``"mmHg"``, ``"mL/s"``, ``"1/min"``, ``"G"``, ...).
     p_values : numpy.ndarray
         Nominal parameter values (``reflex.p_set`` filled by the resting state).
     outputs : dict of str to casadi.SX
         Named outputs; units in ``output_units``.
+    output_units : dict of str to str
+        Unit of each output (``"mmHg"``, ``"mL"``, ``"mL/s"``, ``"L/min"``, ``"1/min"``,
+        ``"G"``, ``"1"``).
     x_nominal, z_nominal : numpy.ndarray
         Typical magnitudes for scaling solvers.
+    parameter_catalogue : dict of str to float
+        Every model number that can be made free (:func:`free_parameter_names`) with its
+        nominal value, in internal model units.
+    x_rest, z_rest : numpy.ndarray or None
+        The resting state (1 G, seated, no suit), set by :func:`build_dae`; for the
+        pulsatile fidelity it starts in mid-diastole and ``z_rest`` is empty.
     """
 
     spec: ModelSpec
@@ -128,7 +140,25 @@ class CirculationDAE:
 
     # -- convenience -------------------------------------------------------------
     def index(self, kind: str, name: str) -> int:
-        """Position of ``name`` among the ``kind`` ("x", "z", "u", "p") variables."""
+        """Position of ``name`` among the ``kind`` ("x", "z", "u", "p") variables.
+
+        Parameters
+        ----------
+        kind : {"x", "z", "u", "p"}
+            Differential states, algebraic variables, inputs or parameters.
+        name : str
+            Variable name, e.g. ``"V_art_thorax"``, ``"gz"``, ``"walls.arteries.A"``.
+
+        Returns
+        -------
+        int
+            Its index in ``x``, ``z``, ``u`` or ``p``.
+
+        Raises
+        ------
+        KeyError
+            If there is no such variable (the message lists the known names).
+        """
         names = getattr(self, f"{kind}_names")
         try:
             return names.index(name)
@@ -136,28 +166,81 @@ class CirculationDAE:
             raise KeyError(f"no {kind} variable {name!r}; known: {', '.join(names)}") from None
 
     def function(self, name: str = "dae") -> ca.Function:
-        """f(t, x, z, u, p) -> (ode, alg) as an expanded SX Function."""
+        """f(t, x, z, u, p) -> (ode, alg) as an expanded SX Function.
+
+        Parameters
+        ----------
+        name : str, optional
+            Name of the CasADi Function (default ``"dae"``).
+
+        Returns
+        -------
+        casadi.Function
+            Inputs ``t`` (s), ``x``, ``z``, ``u``, ``p``; outputs ``ode`` (d/dt of the states,
+            their unit per s) and ``alg`` (algebraic residuals, mmHg).
+        """
         return ca.Function(
             name, [self.t, self.x, self.z, self.u, self.p], [self.ode, self.alg],
             ["t", "x", "z", "u", "p"], ["ode", "alg"],
         )
 
     def output_function(self, names: list[str] | None = None) -> ca.Function:
-        """y(t, x, z, u, p) for the named outputs (all by default), stacked."""
+        """y(t, x, z, u, p) for the named outputs (all by default), stacked.
+
+        Parameters
+        ----------
+        names : list of str, optional
+            Output names (keys of ``outputs``), in the order wanted; default all, in the order
+            of ``outputs``.
+
+        Returns
+        -------
+        casadi.Function
+            Inputs ``t``, ``x``, ``z``, ``u``, ``p``; one output ``y``, a column of
+            ``len(names)`` values in the units of ``output_units``.
+
+        Raises
+        ------
+        KeyError
+            For a name that is not an output.
+        """
         names = list(self.outputs) if names is None else names
         y = ca.vertcat(*[self.outputs[n] for n in names])
         return ca.Function("outputs", [self.t, self.x, self.z, self.u, self.p], [y],
                            ["t", "x", "z", "u", "p"], ["y"])
 
     def with_parameters(self, **values: float) -> "CirculationDAE":
-        """A copy with some nominal parameter values replaced (by name)."""
+        """A copy with some nominal parameter values replaced (by name).
+
+        Parameters
+        ----------
+        **values : float
+            Parameter name -> new nominal value in internal model units. Names that are not
+            Python identifiers (``"walls.arteries.A"``) are passed with ``**{...}``.
+
+        Returns
+        -------
+        CirculationDAE
+            A shallow copy sharing the symbols and expressions, with new ``p_values``.
+
+        Raises
+        ------
+        KeyError
+            For a name that is not a parameter of the DAE.
+        """
         pv = self.p_values.copy()
         for k, v in values.items():
             pv[self.index("p", k)] = v
         return replace(self, p_values=pv)
 
     def u_rest(self) -> np.ndarray:
-        """Inputs at rest: 1 G, suit and pressure breathing off."""
+        """Inputs at rest: 1 G, suit and pressure breathing off.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(u_names),)``: ``gz`` = 1 G, bladder commands and ``pbg`` 0 mmHg.
+        """
         u = np.zeros(len(self.u_names))
         u[self.index("u", "gz")] = 1.0
         return u
@@ -173,7 +256,19 @@ def _myogenic_references(spec, dae, x, z) -> dict[str, float]:
 
 
 def free_parameter_names(spec: ModelSpec) -> list[str]:
-    """Every model number that can be made a free parameter of the DAE, by name."""
+    """Every model number that can be made a free parameter of the DAE, by name.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+        A validated model.
+
+    Returns
+    -------
+    list of str
+        Sorted names such as ``"walls.arteries.A"``, ``"connections.<name>.resistance"``,
+        ``"levels.eye"``, valid for the ``free`` argument of :func:`build_dae`.
+    """
     return sorted(_assemble(spec, "beat-averaged", (), myogenic_ref=None)[1].known)
 
 
@@ -196,6 +291,15 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     CirculationDAE
         With ``reflex.p_set`` set to the resting (1 G, seated, no suit) baroreceptor
         pressure of the beat-averaged model.
+
+    Raises
+    ------
+    ValueError
+        For an unknown fidelity.
+    KeyError
+        For an unknown name in ``free`` (the message lists the valid names).
+    SteadyStateError
+        If the resting state cannot be found.
     """
     if fidelity not in FIDELITIES:
         raise ValueError(f"unknown fidelity {fidelity!r}; choose one of {', '.join(FIDELITIES)}")

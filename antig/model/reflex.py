@@ -31,7 +31,27 @@ FALLS_WITH_PRESSURE = {"hr": True, "contractility": True, "resistance": True, "v
 
 
 def static_curve(e: Effector, p, p_set):
-    """Steady-state effector value at sensed pressure ``p`` (mmHg), rest at ``p_set``."""
+    """Steady-state effector value at sensed pressure ``p`` (mmHg), rest at ``p_set``.
+
+    A sigmoid from ``e.minimum`` to ``e.maximum`` of width ``e.width`` whose midpoint is
+    placed so that p = p_set gives ``e.rest``; it falls with pressure except for venous
+    tone (:data:`FALLS_WITH_PRESSURE`).
+
+    Parameters
+    ----------
+    e : Effector
+        The effector's limits, resting value and width (mmHg).
+    p : float or casadi expression
+        Sensed (delayed) baroreceptor pressure, mmHg.
+    p_set : float or casadi expression
+        Resting sensed pressure, mmHg.
+
+    Returns
+    -------
+    float or casadi expression
+        The effector value in its unit (heart rate 1/min; the others dimensionless
+        multipliers).
+    """
     lo, hi, rest, k = e.minimum, e.maximum, e.rest, e.width
     if FALLS_WITH_PRESSURE[e.name]:
         p_mid = p_set - k * math.log((hi - rest) / (rest - lo))

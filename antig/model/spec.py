@@ -231,6 +231,7 @@ class WallGroup:
     Attributes
     ----------
     name : str
+        Group name (the key under ``[walls]``).
     A : float
         Dimensionless stiffening constant.
     B : float
@@ -340,6 +341,18 @@ class RightHeart:
 
     SV = contractility * sv_max * tanh(gain * softplus(p_fill - p0) / sv_max), with
     p_fill the transmural pressure of ``source``.
+
+    Attributes
+    ----------
+    source, target : str
+        Compartment it fills from (whose transmural pressure is the filling pressure;
+        the thoracic veins in the reference model) and the one it ejects into.
+    gain : float
+        Slope of the curve at low filling, mL/mmHg.
+    sv_max : float
+        Saturation stroke volume, mL.
+    p0 : float
+        Filling pressure at which the curve starts, mmHg.
     """
 
     source: str
@@ -357,6 +370,25 @@ class LeftHeart:
     contractility * B_systole with a smooth periodic activation; mitral and aortic valves.
     Beat-averaged fidelity: end-diastolic and end-systolic volumes are algebraic
     variables of the same sphere law at the filling and ejection pressures.
+
+    Attributes
+    ----------
+    source, target : str
+        Compartments it fills from (through the mitral valve) and ejects into (through
+        the aortic valve).
+    wall : str
+        Wall group of the ventricle (it has ``B_systole``).
+    radius : float
+        Undeformed cavity radius, cm.
+    thickness : float
+        Undeformed wall thickness, cm.
+    mitral_resistance, aortic_resistance : float
+        Forward resistances of the valves, mmHg s/mL.
+    systole_fraction : float
+        Fraction of the cycle in systole (the activation width), dimensionless.
+    pulse_compliance : float
+        Effective arterial compliance of the beat-averaged fidelity, mL/mmHg: its pulse
+        pressure is SV / pulse_compliance.
     """
 
     source: str
@@ -378,6 +410,26 @@ class Effector:
     centred so that x = rest at the resting baroreceptor pressure; the pressure reaches
     the curve through ``delay_stages`` first-order lags of total delay ``delay`` and the
     effector follows the curve with time constant ``time_constant``.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`EFFECTORS`.
+    rest, minimum, maximum : float
+        Resting value and limits (minimum < rest < maximum): 1/min for ``hr``;
+        dimensionless multipliers for contractility (of B_systole), resistance (of the
+        reflex-controlled resistances) and venous tone (of the venous radii).
+    width : float
+        Width of the sigmoid, mmHg.
+    delay : float
+        Total delay of the lag chain, s.
+    time_constant : float
+        Time constant of the effector, s.
+    vagal_fraction : float
+        Heart rate only: share of the static response carried by the fast vagal path
+        (0: a single path).
+    vagal_delay, vagal_time_constant : float
+        Delay and time constant of the vagal path, s.
     """
 
     name: str
@@ -396,7 +448,18 @@ class Effector:
 
 @dataclass(frozen=True)
 class Reflex:
-    """Baroreflex: sensed pressure and its effectors."""
+    """Baroreflex: sensed pressure and its effectors.
+
+    Attributes
+    ----------
+    carotid_weight : float
+        Weight w of the carotid pressure in the sensed pressure
+        p_baro = w p_carotid + (1 - w) (transmural arch pressure), dimensionless.
+    delay_stages : int
+        Number of first-order lags in each delay chain.
+    effectors : dict of str to Effector
+        The effectors by name (:data:`EFFECTORS`).
+    """
 
     carotid_weight: float
     delay_stages: int
@@ -410,6 +473,16 @@ class Bladder:
     ``thoracic_transmission`` (abdominal bladder only) is the fraction of the bladder
     pressure that reaches the pleural space: the bladder pushes the abdominal contents
     and the diaphragm up and raises intrathoracic pressure.
+
+    Attributes
+    ----------
+    name : str
+        ``"abdomen"``, ``"thigh"`` or ``"calf"``.
+    coverage : float
+        Fraction of the region covered, dimensionless (scales the bladder pressure the
+        region's vessels see).
+    thoracic_transmission : float
+        Fraction of the bladder pressure added to intrathoracic pressure, dimensionless.
     """
 
     name: str
@@ -419,7 +492,28 @@ class Bladder:
 
 @dataclass(frozen=True)
 class Suit:
-    """Anti-G suit and the standard G-valve, and pressure breathing for G."""
+    """Anti-G suit and the standard G-valve, and pressure breathing for G.
+
+    Attributes
+    ----------
+    bladders : dict of str to Bladder
+        The suit's bladders by name.
+    time_constant : float
+        Bladder filling lag, s.
+    rate_limit : float
+        Largest rate of change of a bladder pressure, mmHg/s.
+    delay : float
+        Inflation delay (total of the lag chain), s.
+    delay_stages : int
+        Number of first-order lags of the inflation delay.
+    valve_start, valve_gain, valve_max : float
+        Standard G-valve: start (G), gain (mmHg/G) and maximum (mmHg).
+    pbg_start, pbg_gain, pbg_max : float
+        Pressure breathing for G: start (G), gain (mmHg/G) and maximum mask pressure
+        (mmHg).
+    pbg_transmission : float
+        Fraction of the mask pressure that raises intrathoracic pressure, dimensionless.
+    """
 
     bladders: dict[str, Bladder]
     time_constant: float  # s, bladder filling lag
@@ -437,7 +531,56 @@ class Suit:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """A validated model file, in internal units (see the module docstring)."""
+    """A validated model file, in internal units (see the module docstring).
+
+    Attributes
+    ----------
+    name, description : str
+        From the file.
+    file : Path
+        The model file.
+    blood_density : float
+        g/cm^3.
+    blood_volume : float
+        Total blood volume, mL.
+    casson_yield_stress : float
+        Casson yield stress of blood, dyn/cm^2.
+    casson_viscosity : float
+        Casson viscosity of blood, P.
+    seat_back_angle : float
+        Seat-back angle from the vertical, rad.
+    levels : dict of str to float
+        Heights of ``arch``, ``carotid``, ``eye`` and ``brain`` above the heart along the
+        body axis, cm.
+    arch_compartment, head_compartment : str
+        Compartments whose pressures give p_arch and p_carotid, p_eye, p_brain.
+    intrathoracic_pressure : float
+        Resting intrathoracic (pleural) pressure, mmHg.
+    tissue_pressure_per_g : dict of str to float
+        Region -> tissue pressure per G above 1 G, mmHg/G.
+    walls : dict of str to WallGroup
+        Wall groups by name.
+    compartments : dict of str to Compartment
+        Compartments by name, in file order.
+    connections : dict of str to Connection
+        Connections by name.
+    right_heart : RightHeart
+        The right-heart pump.
+    left_heart : LeftHeart
+        The left ventricle.
+    reflex : Reflex
+        The baroreflex.
+    suit : Suit
+        The anti-G suit and pressure breathing.
+    pulmonary_alveolar_fraction : float
+        Share of the pulmonary blood volume in alveolar vessels, which see the alveolar
+        (mask) pressure; the rest follows the change of pleural pressure from rest.
+    abdominal_transmission : float
+        Fraction of a rise of pleural pressure above rest that the diaphragm passes on to
+        the abdominal compartments.
+    extra : dict
+        Free-form additions (empty when loaded from a file; the model does not read it).
+    """
 
     name: str
     description: str
@@ -469,7 +612,17 @@ class ModelSpec:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def compartment_names(self, kind: str | None = None) -> list[str]:
-        """Names of the compartments (of one kind if given), in file order."""
+        """Names of the compartments (of one kind if given), in file order.
+
+        Parameters
+        ----------
+        kind : {"artery", "vein", "pulmonary"}, optional
+            Only compartments of this kind (default: all).
+
+        Returns
+        -------
+        list of str
+        """
         return [n for n, c in self.compartments.items() if kind is None or c.kind == kind]
 
 
@@ -485,6 +638,13 @@ def model_path(name_or_path: str | Path) -> Path:
     Returns
     -------
     Path
+        The model file.
+
+    Raises
+    ------
+    ModelFileError
+        If neither the path nor a bundled model of that name exists (the message lists the
+        bundled models).
     """
     p = Path(name_or_path)
     if p.suffix == ".toml" and p.exists():

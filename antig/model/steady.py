@@ -27,7 +27,30 @@ class SteadyStateError(ValueError):
 
 
 def volume_guess(c, wall, p_mmHg: float) -> float:
-    """Volume (mL) at which compartment ``c`` has transmural pressure ``p_mmHg``."""
+    """Volume (mL) at which compartment ``c`` has transmural pressure ``p_mmHg``.
+
+    Brent's method on the compartment law between 1e-3 and 50 times (plus 1e4 mL) its
+    undeformed volume.
+
+    Parameters
+    ----------
+    c : Compartment
+        The compartment.
+    wall : WallGroup or None
+        Its wall group (None for the linear law).
+    p_mmHg : float
+        Transmural pressure, mmHg.
+
+    Returns
+    -------
+    float
+        Volume, mL.
+
+    Raises
+    ------
+    ValueError
+        From :func:`scipy.optimize.brentq` if the pressure is outside the bracket.
+    """
     v = ca.SX.sym("v")
     A = wall.A if wall else None
     B = wall.B if wall else None
@@ -55,9 +78,17 @@ def rest_state(dae, tol: float = 1e-10, guess=None):
     Returns
     -------
     x0, z0 : numpy.ndarray
-        Differential and algebraic states.
+        Differential and algebraic states (shapes ``(nx,)`` and ``(nz,)``, the units of
+        ``dae.x_units`` and ``dae.z_units``).
     p_set : float
         Resting sensed baroreceptor pressure, mmHg.
+
+    Raises
+    ------
+    ValueError
+        If ``dae`` is not the beat-averaged fidelity.
+    SteadyStateError
+        If Newton's method finds no resting state from any starting point.
     """
     if dae.fidelity != "beat-averaged":
         raise ValueError("rest_state works on the beat-averaged DAE")
