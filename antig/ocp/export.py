@@ -69,7 +69,18 @@ RESULT_FIELDS = {
 
 
 def public_status(status: str) -> str:
-    """The status as result.json reports it: ``optimal``, ``infeasible`` or ``failed``."""
+    """The status as result.json reports it: ``optimal``, ``infeasible`` or ``failed``.
+
+    Parameters
+    ----------
+    status : str
+        An :attr:`OptimizationResult.status`.
+
+    Returns
+    -------
+    str
+        ``status`` if it is ``"optimal"`` or ``"infeasible"``, otherwise ``"failed"``.
+    """
     return status if status in ("optimal", "infeasible") else "failed"
 
 
@@ -79,15 +90,22 @@ def prepare_out_dir(out_dir, force: bool = False, names=()) -> Path:
     Parameters
     ----------
     out_dir : str or Path
+        The output directory (created with its parents).
     force : bool
         Allow overwriting files already there.
     names : iterable of str
         The files about to be written; only these count as a clash.
 
+    Returns
+    -------
+    Path
+        The directory.
+
     Raises
     ------
     FileExistsError
-        If a file of ``names`` already exists and ``force`` is false (nothing is written).
+        If ``out_dir`` exists and is not a directory, or a file of ``names`` already
+        exists and ``force`` is false (nothing is written).
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -116,7 +134,18 @@ def _atomic_csv(path: Path, header: list[str], rows) -> None:
 
 
 def sha256_of(path) -> str | None:
-    """Hex SHA-256 of a file's bytes (None when there is no file)."""
+    """Hex SHA-256 of a file's bytes (None when there is no file).
+
+    Parameters
+    ----------
+    path : str, Path or None
+        The file.
+
+    Returns
+    -------
+    str or None
+        64 hex digits, or None if the file cannot be read (or ``path`` is None).
+    """
     try:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()
     except (OSError, TypeError):
@@ -124,7 +153,13 @@ def sha256_of(path) -> str | None:
 
 
 def package_versions() -> dict[str, str]:
-    """Versions of antig, casadi, numpy, scipy and Python (for result files)."""
+    """Versions of antig, casadi, numpy, scipy and Python (for result files).
+
+    Returns
+    -------
+    dict of str to str
+        Package -> version (``"unknown"`` for a package without metadata).
+    """
     out = {}
     for pkg in ("antig", "casadi", "numpy", "scipy"):
         try:
@@ -136,7 +171,18 @@ def package_versions() -> dict[str, str]:
 
 
 def flown_profile(res: OptimizationResult):
-    """The G profile the optimum flies: the problem's, or the optimal one of a maneuver problem."""
+    """The G profile the optimum flies: the problem's, or the optimal one of a maneuver problem.
+
+    Parameters
+    ----------
+    res : OptimizationResult
+        A solve's result.
+
+    Returns
+    -------
+    GProfile
+        G(t) in G, time in s.
+    """
     if res.maneuver is not None:
         from .maneuver import optimal_profile
 
@@ -146,6 +192,13 @@ def flown_profile(res: OptimizationResult):
 
 def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str], np.ndarray]:
     """The optimal schedule as a G-to-pressure table (see the module notes).
+
+    Parameters
+    ----------
+    res : OptimizationResult
+        A solve's result.
+    step_g : float, optional
+        G step of the table (default 0.25 G).
 
     Returns
     -------
@@ -172,6 +225,15 @@ def valve_table_check(res: OptimizationResult, header, rows) -> dict:
 
     The command of each bladder is table(G(t)) (linear between rows, held beyond them);
     the model's bladder delay and rate limit act on it as on any command.
+
+    Parameters
+    ----------
+    res : OptimizationResult
+        The result the table was made from.
+    header : list of str
+        The table's header (from :func:`valve_table`).
+    rows : numpy.ndarray
+        The table's rows: G, then pressures in kPa.
 
     Returns
     -------
@@ -218,7 +280,21 @@ OUTPUT_FILES = ("schedule.csv", "valve_table.csv", "trajectory.csv", "summary.js
 
 
 def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
-    """result.json's content (see :data:`RESULT_FIELDS` and docs/outputs.md)."""
+    """result.json's content (see :data:`RESULT_FIELDS` and docs/outputs.md).
+
+    Parameters
+    ----------
+    res : OptimizationResult
+        A solve's result.
+    valve : dict, optional
+        The valve-table entry (``file`` and the fields of :func:`valve_table_check`).
+
+    Returns
+    -------
+    dict
+        Plain JSON types (non-finite numbers as None); pressures in mmHg, commands in
+        kPa, effort in kPa^2 s, times in s.
+    """
     prob, st = res.problem.problem, res.problem.settings
     sv = res.solver
     return _json_safe({
@@ -265,7 +341,9 @@ def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[s
     Parameters
     ----------
     res : OptimizationResult
+        A solve's result.
     out_dir : str or Path
+        Output directory.
     force : bool
         Overwrite files of an earlier run (the CLI passes its ``--force``).
 
@@ -273,6 +351,11 @@ def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[s
     -------
     dict of str to Path
         The written files by kind.
+
+    Raises
+    ------
+    FileExistsError
+        From :func:`prepare_out_dir`, when ``force`` is false and result files exist.
     """
     out = prepare_out_dir(out_dir, force, OUTPUT_FILES)
     prob, st = res.problem.problem, res.problem.settings

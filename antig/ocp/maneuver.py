@@ -87,7 +87,32 @@ COOPT_EFFORT_WEIGHT = 1e-3
 
 @dataclass(frozen=True)
 class ManeuverSettings:
-    """The ``[maneuver]`` section, validated (see the module notes)."""
+    """The ``[maneuver]`` section, validated (see the module notes).
+
+    Attributes
+    ----------
+    kind : {"integral", "time-above", "plateau"}
+        The maximised quantity: the integral of G (G s), the time with G > ``level_g``
+        (s) or a held plateau G (G).
+    level_g : float or None
+        G level of ``time-above`` (reported for the other kinds when given), G.
+    smooth_g : float
+        Width of the smooth step of ``time-above``, G.
+    hold_from_s, hold_to_s : float or None
+        Plateau window, s (``plateau`` only).
+    min_g, max_g : float
+        Bounds on G(t), G.
+    max_onset_g_per_s, max_offset_g_per_s : float
+        Rate limits, -max_offset <= dG/dt <= max_onset, G/s.
+    start_g : float
+        G at the start, G.
+    end_g : float or None
+        G at the end of the horizon (None: free), G.
+    suit : {"given", "co-optimise"}
+        Fly the problem's suit, or optimise the suit commands too.
+    smoothness : float
+        Weight on the mean of (dG/dt)^2 / max_onset^2 (dimensionless).
+    """
 
     kind: str = "integral"
     level_g: float | None = None
@@ -212,12 +237,14 @@ def time_above_s(t, gz, level_g: float) -> float:
     Parameters
     ----------
     t, gz : array_like
-        Samples.
+        Samples: times (s, increasing) and G (G), same length.
     level_g : float
+        The level, G.
 
     Returns
     -------
     float
+        Time above the level, s (crossings interpolated linearly).
     """
     t = np.asarray(t, dtype=float)
     d = np.asarray(gz, dtype=float) - level_g
@@ -233,7 +260,49 @@ def time_above_s(t, gz, level_g: float) -> float:
 
 @dataclass
 class ManeuverTranscription:
-    """The maneuver NLP and how to read its solution (indices into the decision vector)."""
+    """The maneuver NLP and how to read its solution (indices into the decision vector).
+
+    Attributes
+    ----------
+    N : int
+        Number of intervals.
+    h : float
+        Interval length, s.
+    t_grid : numpy.ndarray
+        The N + 1 knot times (interval boundaries), s.
+    t_colloc : numpy.ndarray
+        The N * d collocation times, s.
+    active : numpy.ndarray
+        Boolean mask of the collocation points where the path constraint holds.
+    groups : list of list of str
+        Bladder groups with one co-optimised command each (empty for a given suit).
+    nlp : dict
+        ``{"x": w, "f": f, "g": g}`` (MX), for ``casadi.nlpsol``.
+    lbx, ubx, lbg, ubg : numpy.ndarray
+        Bounds of the decisions and constraints (scaled units).
+    ix_x, ix_z : numpy.ndarray
+        Indices of the scaled states, shape (N, d + 1, nx), and algebraic variables,
+        shape (N, d, nz), in w.
+    ix_g : numpy.ndarray
+        Indices of the N + 1 G knots (in G, unscaled).
+    ix_u : numpy.ndarray or None
+        Indices of the co-optimised commands, shape (n_groups, N + 1), scaled by
+        ``U_SCALE_KPA``.
+    ix_P : int or None
+        Index of the plateau G.
+    x_scale, z_scale : numpy.ndarray
+        Scales of the states and algebraic variables (model units).
+    obj_ref : float
+        Scale of the maximised quantity (G s, s or G).
+    signal_fun : casadi.Function
+        w -> the path signal at the collocation points, mmHg.
+    main_fun : casadi.Function
+        w -> the maximised quantity (G s, s or G).
+    hold_knots : numpy.ndarray
+        Knot indices inside the plateau window.
+    build_s : float
+        Build time, s.
+    """
 
     N: int
     h: float
@@ -265,15 +334,53 @@ class ManeuverTranscription:
         return int(self.lbx.size)
 
     def g_knots(self, w) -> np.ndarray:
-        """G at the N + 1 knots."""
+        """G at the N + 1 knots.
+
+        Parameters
+        ----------
+        w : array_like
+            A decision vector, length :attr:`n_w`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(N + 1,)``, G (a copy).
+        """
         return np.asarray(w)[self.ix_g].copy()
 
     def commands_kPa(self, w) -> np.ndarray | None:
-        """Co-optimised commands (n_groups, N+1), kPa; None for a given suit."""
+        """Co-optimised commands (n_groups, N+1), kPa; None for a given suit.
+
+        Parameters
+        ----------
+        w : array_like
+            A decision vector, length :attr:`n_w`.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Shape ``(n_groups, N + 1)``, kPa, at :attr:`t_grid`.
+        """
         return None if self.ix_u is None else np.asarray(w)[self.ix_u] * U_SCALE_KPA
 
     def initial_guess(self, x_of_t, z_of_t, g_of_t, u_of_t=None) -> np.ndarray:
-        """Decision vector from trajectories (callables of t; u in kPa, per group)."""
+        """Decision vector from trajectories (callables of t; u in kPa, per group).
+
+        Parameters
+        ----------
+        x_of_t, z_of_t : callable
+            t (s) -> states and algebraic variables in model units, shapes (nx,) and (nz,).
+        g_of_t : callable
+            t (s) -> G.
+        u_of_t : callable, optional
+            t (s) -> commands per group, kPa (co-optimised suit only).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_w,)``, scaled, clipped to the bounds; a plateau starts at the lowest
+            guessed G in its window.
+        """
         w = np.zeros(self.n_w)
         tau = np.concatenate([[0.0], ca.collocation_points(DEGREE, "radau")])
         for k in range(self.N):
@@ -303,6 +410,7 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
     st : OCPSettings
         Constraint, suit bounds and rate limits, intervals, tolerances.
     man : ManeuverSettings
+        The maneuver: objective kind, G bounds and rate limits (G, G/s), suit mode.
     suit : {"none", "standard"} or SuitSchedule
         The given suit (ignored for co-optimisation).
     t0, t_end : float
@@ -311,6 +419,12 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
     Returns
     -------
     ManeuverTranscription
+
+    Raises
+    ------
+    ValueError
+        For a constraint signal that is not an output of ``dae``, a co-optimised suit on a
+        model without bladders, or a plateau window holding fewer than 2 knots.
     """
     started = time.perf_counter()
     if st.signal not in dae.outputs:
@@ -504,6 +618,9 @@ def optimal_profile(t_knots, g_knots, label: str = "optimised maneuver") -> GPro
     Parameters
     ----------
     t_knots, g_knots : array_like
+        Knot times (s, increasing) and G values (G).
+    label : str, optional
+        The profile's label.
 
     Returns
     -------
@@ -518,6 +635,7 @@ def maneuver_summary(man: ManeuverSettings, profile: GProfile, t_end: float, obj
     Parameters
     ----------
     man : ManeuverSettings
+        The maneuver settings (kind, level, limits).
     profile : GProfile
         The optimal profile (as re-simulated).
     t_end : float
@@ -574,10 +692,13 @@ def solve_maneuver(op, verbose: bool = False):
     op : antig.ocp.solve.OptimizationProblem
         With ``op.maneuver`` set.
     verbose : bool
+        Print progress and IPOPT's log.
 
     Returns
     -------
     antig.ocp.solve.OptimizationResult
+        Commands in kPa, margins in mmHg, times in s; status ``"optimal"``,
+        ``"infeasible"`` or ``"solver-failure"``.
     """
     from .solve import (_INFEASIBLE, _OK, MARGIN_TOL_MMHG, RESIM_DT_S, OptimizationProblem,
                         OptimizationResult, _commands_from_inputs, margin, schedule_from_knots)
@@ -689,5 +810,16 @@ def solve_maneuver(op, verbose: bool = False):
 
 
 def settings_dict(man: ManeuverSettings) -> dict:
-    """The settings as a plain dict (for reports)."""
+    """The settings as a plain dict (for reports).
+
+    Parameters
+    ----------
+    man : ManeuverSettings
+        The settings.
+
+    Returns
+    -------
+    dict
+        Field name -> value (units in the names).
+    """
     return asdict(man)

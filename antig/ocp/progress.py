@@ -37,6 +37,13 @@ class IterationPrinter(ca.Callback):
     every_s : float
         Print at most every this many seconds, except the first iteration (a 3000-interval
         solve stays readable). 0 prints every iteration.
+    label : str
+        Start of every line (default ``"IPOPT"``).
+
+    Attributes
+    ----------
+    history : list of tuple
+        ``(iteration, objective, violation)`` of every iteration since :meth:`start`.
     """
 
     def __init__(self, nx: int, ng: int, np_: int, lbg, ubg, objective_scale: float = 1.0,
@@ -53,31 +60,99 @@ class IterationPrinter(ca.Callback):
         self.construct("antig_iteration_printer", {})
 
     def start(self, lbg, ubg) -> None:
-        """Reset the counter and set the bounds of the coming solve (they may change)."""
+        """Reset the counter and set the bounds of the coming solve (they may change).
+
+        Parameters
+        ----------
+        lbg, ubg : array_like
+            Constraint bounds of the coming solve, length ``ng``.
+        """
         self.lbg, self.ubg = np.asarray(lbg, float).ravel(), np.asarray(ubg, float).ravel()
         self.iteration = -1
         self._last = -np.inf
         self.history = []
 
     def get_n_in(self):
+        """CasADi callback protocol: number of inputs (the ``nlpsol`` outputs).
+
+        Returns
+        -------
+        int
+        """
         return ca.nlpsol_n_out()
 
     def get_n_out(self):
+        """CasADi callback protocol: number of outputs (one flag).
+
+        Returns
+        -------
+        int
+        """
         return 1
 
     def get_name_in(self, i):
+        """CasADi callback protocol: name of input ``i`` (``"x"``, ``"f"``, ``"g"``, ...).
+
+        Parameters
+        ----------
+        i : int
+            Input index.
+
+        Returns
+        -------
+        str
+        """
         return ca.nlpsol_out(i)
 
     def get_name_out(self, i):
+        """CasADi callback protocol: name of output ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Output index.
+
+        Returns
+        -------
+        str
+            ``"ret"``.
+        """
         return "ret"
 
     def get_sparsity_in(self, i):
+        """CasADi callback protocol: dense column sparsity of input ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Input index.
+
+        Returns
+        -------
+        casadi.Sparsity
+            Dense ``(n, 1)``, n the size of that ``nlpsol`` output.
+        """
         n = ca.nlpsol_out(i)
         size = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
                 "p": self.np_, "lam_p": self.np_}[n]
         return ca.Sparsity.dense(size, 1)
 
     def eval(self, arg):
+        """CasADi callback protocol: called by IPOPT at every iteration.
+
+        Records ``(iteration, objective, violation)`` in :attr:`history` and prints a line
+        (at most every ``every_s`` seconds).
+
+        Parameters
+        ----------
+        arg : list
+            The current ``nlpsol`` outputs (``x``, ``f``, ``g``, multipliers).
+
+        Returns
+        -------
+        list
+            ``[0]``: continue the solve.
+        """
         self.iteration += 1
         names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
         d = dict(zip(names, arg))

@@ -58,7 +58,20 @@ _INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infea
 
 @dataclass(frozen=True)
 class OptimizationProblem:
-    """A simulation problem plus what to optimise."""
+    """A simulation problem plus what to optimise.
+
+    Attributes
+    ----------
+    problem : Problem
+        The simulation part (model, G profile, horizon, pressure breathing), read by
+        :func:`antig.problem.load_problem`; ``raw`` holds the whole parsed file.
+    settings : OCPSettings
+        The ``[constraint]``, ``[objective]``, ``[solver]`` and suit-bound settings (units
+        in the field names; command pressures in kPa).
+    maneuver : ManeuverSettings or None
+        The ``[maneuver]`` section (:class:`antig.ocp.maneuver.ManeuverSettings`): G(t) is
+        a decision; None for a suit-schedule problem.
+    """
 
     problem: Problem
     settings: OCPSettings
@@ -68,7 +81,59 @@ class OptimizationProblem:
 
 @dataclass
 class OptimizationResult:
-    """Outcome of :func:`solve_problem` (pressures of commands in kPa)."""
+    """Outcome of :func:`solve_problem` (pressures of commands in kPa).
+
+    Attributes
+    ----------
+    status : str
+        ``"optimal"``, ``"infeasible"`` or ``"failed"`` (``"solver-failure"`` from
+        :func:`antig.ocp.maneuver.solve_maneuver`).
+    problem : OptimizationProblem
+        What was solved (for a maneuver problem, with the optimal G profile).
+    t_knots : numpy.ndarray
+        Times of the command values, s (the control grid; the re-simulation grid for a
+        maneuver flown with a given suit).
+    commands_kPa : dict of str to numpy.ndarray
+        Optimal command of every model bladder at ``t_knots``, kPa.
+    schedule : SuitSchedule
+        The same commands as a schedule (mmHg) for :func:`antig.simulate.simulate`.
+    resim : SimulationResult
+        Re-simulation of the schedule at 0.01 s.
+    objective : float
+        NLP objective value, unscaled: effort plus the smoothness term, kPa^2 s for
+        ``"effort"`` (kPa s for ``"effort-l1"``); the maximised quantity (G s, s or G) for
+        a maneuver problem; the elastic solution's effort when infeasible.
+    effort_kPa2_s : float
+        Effort of the re-simulated commands: bladder mean of the integral of u^2, kPa^2 s.
+    min_margin_mmHg, t_min_margin_s : float
+        Smallest re-simulated signal minus threshold over the active times (mmHg) and
+        when it occurs (s).
+    baselines : dict of str to dict
+        ``"none"`` and ``"standard"``: ``objective``, ``effort_kPa2_s``,
+        ``min_margin_mmHg``, ``t_min_margin_s`` of those suits on the same profile.
+    baseline_results : dict of str to SimulationResult
+        Their simulations.
+    solver : dict
+        IPOPT statistics: return status, iterations, build and solve times (s), sizes,
+        linear solver, back-off (mmHg).
+    violation : dict or None
+        Infeasible problems: ``max_violation_mmHg``, ``t_max_violation_s`` of the elastic
+        solve and its re-simulated margin.
+    messages : list of str
+        Notes for the user.
+    maneuver : dict or None
+        Maneuver-limit problems: the optimal G profile's summary
+        (:func:`antig.ocp.maneuver.maneuver_summary`).
+    nlp_solution : dict or None
+        Final NLP solve: ``w``, ``lam_g``, ``lam_x``, ``p``, ``lbg``, ``ubg`` (numpy
+        arrays) and ``f`` (scaled objective).
+    transcription : Transcription or None
+        The transcription of that final solve.
+    nlp_solver : casadi.Function or None
+        The IPOPT Function of that final solve.
+    params : dict of str to float
+        Model parameter values of this solve (``dae.p_names`` -> value, model units).
+    """
 
     status: str  # "optimal" | "infeasible" | "failed"
     problem: OptimizationProblem
@@ -101,17 +166,60 @@ class OptimizationResult:
         return self.resim.t
 
     def trajectory(self, name: str) -> np.ndarray:
-        """A re-simulated output (e.g. ``"p_eye"``) or input (``"gz"``) as a numpy array."""
+        """A re-simulated output (e.g. ``"p_eye"``) or input (``"gz"``) as a numpy array.
+
+        Parameters
+        ----------
+        name : str
+            An output of the re-simulation (a key of ``resim.outputs``; G is ``"gz"``).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(t),)`` on the re-simulation grid :attr:`t`, in the output's unit
+            (``resim.units[name]``: mmHg for pressures).
+
+        Raises
+        ------
+        KeyError
+            For an unknown name (the message lists the outputs).
+        """
         return np.asarray(self.resim[name])
 
     def schedule_kPa(self, t: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The optimal command of every bladder (kPa), at ``t`` (default the knots)."""
+        """The optimal command of every bladder (kPa), at ``t`` (default the knots).
+
+        Parameters
+        ----------
+        t : numpy.ndarray, optional
+            Times, s; linear interpolation between the knots (held beyond them). Default: the
+            knots themselves (copies).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Bladder name -> command, kPa, one value per time.
+        """
         if t is None:
             return {b: np.asarray(v).copy() for b, v in self.commands_kPa.items()}
         return {b: np.interp(t, self.t_knots, v) for b, v in self.commands_kPa.items()}
 
     def export(self, out_dir) -> dict:
-        """Write schedule.csv, valve_table.csv, result.json, simulate.toml, solution.png."""
+        """Write schedule.csv, valve_table.csv, result.json, simulate.toml, solution.png.
+
+        Also trajectory.csv, summary.json and (maneuver problems) profile.csv; see
+        :func:`antig.ocp.export.write_result`. Existing files are overwritten.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Output directory (created).
+
+        Returns
+        -------
+        dict of str to Path
+            The written files by kind.
+        """
         from .export import write_result
 
         return write_result(self, out_dir)
@@ -152,7 +260,24 @@ def _toml_value(v) -> str:
 
 
 def dump_toml(data: dict) -> str:
-    """A minimal TOML writer for problem files (scalars, lists, one level of tables)."""
+    """A minimal TOML writer for problem files (scalars, lists, one level of tables).
+
+    Parameters
+    ----------
+    data : dict
+        Top-level keys with bool, int, float, str or list values, and tables (dicts) of
+        such values.
+
+    Returns
+    -------
+    str
+        TOML text: top-level keys first, then one ``[table]`` per dict.
+
+    Raises
+    ------
+    TypeError
+        For a value of another type (or a table nested deeper than one level).
+    """
     lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
     for k, v in data.items():
         if isinstance(v, dict):
@@ -161,7 +286,26 @@ def dump_toml(data: dict) -> str:
 
 
 def simulation_part(path: Path, raw: dict) -> dict:
-    """The problem without the optimisation sections, paths made absolute, suit 'none'."""
+    """The problem without the optimisation sections, paths made absolute, suit 'none'.
+
+    ``[constraint]``, ``[objective]``, ``[solver]`` and ``[maneuver]`` and the suit's
+    optimisation keys are dropped; the suit schedule becomes ``"none"`` except for a
+    maneuver flown with a given suit, which keeps it.
+
+    Parameters
+    ----------
+    path : Path
+        The problem file (relative model, profile and schedule paths are resolved against
+        its folder).
+    raw : dict
+        The parsed problem file.
+
+    Returns
+    -------
+    dict
+        A problem table that :func:`antig.problem.load_problem` accepts (after
+        :func:`dump_toml`).
+    """
     sim = {k: v for k, v in raw.items() if k not in ("constraint", "objective", "solver", "maneuver")}
     sim["suit"] = {k: v for k, v in dict(raw.get("suit", {})).items() if k not in _SUIT_OPT_KEYS}
     sched = sim["suit"].get("schedule")
@@ -187,6 +331,21 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     ``overrides`` replaces keys of the file before validation, as ``{"section.key": value}``
     (``{"suit.max_psi": 4.0, "constraint.min_mmHg": 25.0, "profile.peak_g": 8.0}``) or
     nested ``{"suit": {"max_psi": 4.0}}``; top-level keys without a dot.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A problem file or a bundled problem name (``"ror-7g"``).
+    intervals : int, optional
+        Overrides ``[solver] intervals``.
+    overrides : dict, optional
+        Keys to replace (see above); a quantity given in the other unit (kPa/psi)
+        replaces the file's.
+
+    Returns
+    -------
+    OptimizationProblem
+        Command bounds in kPa and kPa/s, threshold in mmHg, times in s.
 
     Raises
     ------
@@ -307,7 +466,22 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
 
 
 def schedule_from_knots(t: np.ndarray, commands_kPa: dict[str, np.ndarray], source: str = "optimised") -> SuitSchedule:
-    """The SuitSchedule that :func:`antig.simulate.read_suit_csv` builds from these rows."""
+    """The SuitSchedule that :func:`antig.simulate.read_suit_csv` builds from these rows.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Knot times, s (increasing).
+    commands_kPa : dict of str to numpy.ndarray
+        Bladder name -> command at ``t``, kPa (negative values are clipped to 0).
+    source : str, optional
+        Recorded as the schedule's source (default ``"optimised"``).
+
+    Returns
+    -------
+    SuitSchedule
+        One corner-smoothed (0.025 s) piecewise-linear profile per bladder, in mmHg.
+    """
     return SuitSchedule({b: GProfile(t, units.convert(np.maximum(np.asarray(v), 0.0), "kPa", "mmHg"),
                                      smooth_s=0.025, label=f"suit {b}")
                          for b, v in commands_kPa.items()}, source)
@@ -325,7 +499,22 @@ def _commands_from_inputs(dae, profile, suit, pbg, t) -> np.ndarray:
 
 
 def margin(res: SimulationResult, st: OCPSettings) -> tuple[float, float]:
-    """min over the active times of signal - threshold (mmHg) and when, from a simulation."""
+    """min over the active times of signal - threshold (mmHg) and when, from a simulation.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A simulation of the problem.
+    st : OCPSettings
+        The constraint: ``signal``, ``min_mmHg``, ``from_s`` (s), ``above_g`` (G).
+
+    Returns
+    -------
+    margin_mmHg : float
+        The smallest margin, mmHg (inf when no time is active).
+    t_s : float
+        When it occurs, s (NaN when no time is active).
+    """
     act = np.ones(res.t.size, dtype=bool)
     if st.from_s is not None:
         act &= res.t >= st.from_s - 1e-12
@@ -402,7 +591,18 @@ class ProtectionOCP:
             print(*a, flush=True)
 
     def solver_function(self, warm: bool) -> "object":
-        """The IPOPT Function (cold or warm-start options), built once and cached."""
+        """The IPOPT Function (cold or warm-start options), built once and cached.
+
+        Parameters
+        ----------
+        warm : bool
+            Warm-start options (IPOPT starts from given primal and dual values).
+
+        Returns
+        -------
+        casadi.Function
+            The ``nlpsol`` Function for :attr:`transcription` with the current linear solver.
+        """
         key = (warm, self.linear_solver)
         if key not in self._solvers:
             self._solvers[key] = make_solver(self.transcription, self.verbose, warm_start=warm,
@@ -441,7 +641,23 @@ class ProtectionOCP:
                 "lbg": np.asarray(lbg, dtype=float).copy(), "ubg": np.asarray(ubg, dtype=float).copy()}, st, time.perf_counter() - ts
 
     def baselines(self, dae, profile) -> tuple[dict, dict]:
-        """No suit and standard valve on ``profile``: (summaries, simulations)."""
+        """No suit and standard valve on ``profile``: (summaries, simulations).
+
+        Parameters
+        ----------
+        dae : CirculationDAE
+            The model (with the parameter values of the solve).
+        profile : GProfile
+            G(t).
+
+        Returns
+        -------
+        summaries : dict of str to dict
+            ``"none"`` and ``"standard"``: ``objective`` (effort plus smoothness term,
+            kPa^2 s), ``effort_kPa2_s``, ``min_margin_mmHg`` and ``t_min_margin_s`` (s).
+        simulations : dict of str to SimulationResult
+            The two simulations (dt 0.01 s).
+        """
         prob, st = self.problem.problem, self.problem.settings
         base_res, baselines = {}, {}
         for name in ("none", "standard"):
@@ -615,6 +831,22 @@ def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, a
     For every interval whose re-simulated signal falls below the threshold (at active
     times), its collocation points and those of its two neighbours get the interval's
     largest shortfall plus 0.1 mmHg; elsewhere 0.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription solved (its grid and collocation times).
+    resim : SimulationResult
+        The re-simulation of its solution.
+    st : OCPSettings
+        The constraint (signal, threshold in mmHg, ``from_s``, ``above_g``).
+    active : numpy.ndarray
+        Boolean mask of the active collocation points, shape ``(N * d,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N * d,)``: increments in mmHg, zero at inactive points.
     """
     d = tr.t_colloc.size // tr.N
     act_t = np.ones(resim.t.size, dtype=bool)
