@@ -39,7 +39,22 @@ def _num(v):
 
 
 def sensitivity_record(sens: OptimalSensitivity) -> dict:
-    """The JSON-ready record of :class:`OptimalSensitivity` (see the module notes)."""
+    """The JSON-ready record of :class:`OptimalSensitivity` (see the module notes).
+
+    Parameters
+    ----------
+    sens : OptimalSensitivity
+        The sensitivities of one optimum.
+
+    Returns
+    -------
+    dict
+        ``problem``, ``objective_kPa2_s``, the resimulated and collocation min margins
+        (mmHg), ``backoff_mmHg``, ``parameters`` (per name: value, unit, dJ/dp in kPa^2 s
+        per unit, d(min margin)/dp in mmHg per unit, max |du/dp| in kPa per unit, the
+        active-set validity and, when checked, the finite-difference check),
+        ``kkt_diagnostics``, ``timing`` (s) and ``notes``; non-finite numbers as None.
+    """
     kkt = sens.kkt
     params = {}
     for j, name in enumerate(sens.names):
@@ -92,6 +107,20 @@ def sensitivity_record(sens: OptimalSensitivity) -> dict:
 def write_sensitivity(sens: OptimalSensitivity, out_dir, force: bool = False) -> dict[str, Path]:
     """Write sensitivity.json, schedule_sensitivity.csv and sensitivity.png into ``out_dir``.
 
+    Parameters
+    ----------
+    sens : OptimalSensitivity
+        The sensitivities of one optimum.
+    out_dir : str or Path
+        Output directory (created).
+    force : bool, optional
+        Write into a non-empty directory (default False).
+
+    Returns
+    -------
+    dict of str to Path
+        ``"json"``, ``"csv"`` and ``"plot"``: the written files.
+
     Raises
     ------
     FileExistsError
@@ -118,7 +147,24 @@ def write_sensitivity(sens: OptimalSensitivity, out_dir, force: bool = False) ->
 
 
 def plot_sensitivity(sens: OptimalSensitivity, path) -> Path:
-    """The schedule with a +/-10 % band per parameter (linearised, and re-solved if checked)."""
+    """The schedule with a +/-10 % band per parameter (linearised, and re-solved if checked).
+
+    One panel per parameter: the optimal command (kPa) against time (s), the band
+    u +/- du/dtheta * 0.1 theta, and the re-solved schedules at +/-10 % when
+    :func:`antig.sensitivity.optimal.check_by_resolves` ran.
+
+    Parameters
+    ----------
+    sens : OptimalSensitivity
+        The sensitivities of one optimum.
+    path : str or Path
+        The PNG file (written atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -47,6 +47,7 @@ class ParametricModel:
     theta : numpy.ndarray
         Nominal values of theta (internal model units, see ``units``).
     units : list of str
+        Unit of each entry of theta (:func:`antig.sensitivity.params.parameter_unit`).
     dp_dtheta : numpy.ndarray
         (n_p, n_theta) total derivative of the parameter vector (theta's own columns,
         ``reflex.p_set`` and the myogenic references through the rest state).
@@ -65,7 +66,26 @@ class ParametricModel:
     _myo: tuple = ()
 
     def at(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p_values, x_rest, z_rest) at other theta, by a fresh Newton solve of the rest state."""
+        """(p_values, x_rest, z_rest) at other theta, by a fresh Newton solve of the rest state.
+
+        Parameters
+        ----------
+        theta : array_like
+            Parameter values, shape ``(len(names),)``, in the units of ``units``.
+
+        Returns
+        -------
+        p_values : numpy.ndarray
+            The parameter vector of ``dae`` with theta, ``reflex.p_set`` and the myogenic
+            references (mmHg) updated.
+        x_rest, z_rest : numpy.ndarray
+            The resting state at theta (model units).
+
+        Raises
+        ------
+        SteadyStateError
+            If no resting state is found at theta.
+        """
         theta = np.asarray(theta, dtype=float)
         base = self._base.with_parameters(**dict(zip(self.names, theta)))
         x, z, p_set = rest_state(base)
@@ -94,6 +114,7 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
     Parameters
     ----------
     spec : ModelSpec
+        The model.
     names : str or list of str
         Parameter names (short names allowed, see :func:`resolve_parameters`).
     where : str
@@ -102,6 +123,14 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
     Returns
     -------
     ParametricModel
+
+    Raises
+    ------
+    SensitivityError
+        For an empty request or an unknown parameter name.
+    RuntimeError
+        If the resting state found does not satisfy the resting-state equations (residual
+        above 1e-6).
     """
     names = resolve_parameters(names, spec, where)
     walls_p = [n for n in names if n.startswith("walls.")]

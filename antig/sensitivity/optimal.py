@@ -59,16 +59,20 @@ class OptimalSensitivity:
     Attributes
     ----------
     names, units : list of str
+        theta (full names) and the unit of each.
     theta : numpy.ndarray
         Nominal parameter values.
     objective : float
         J* (kPa^2 s, the NLP objective unscaled).
     dJ, dJ_envelope, dJ_normalised : numpy.ndarray
-        (k,) dJ*/dtheta (chain rule and envelope) and (theta / J*) dJ*/dtheta.
+        (k,) dJ*/dtheta (chain rule and envelope; kPa^2 s per parameter unit) and
+        (theta / J*) dJ*/dtheta (dimensionless).
     t_knots : numpy.ndarray
+        Schedule knots, s.
     du : dict of str to numpy.ndarray
         Per bladder, (N+1, k) d u*/d theta at the knots, kPa per parameter unit.
     commands_kPa : dict of str to numpy.ndarray
+        Per bladder, the optimal command at the knots, kPa.
     margin_colloc, d_margin_colloc : float, numpy.ndarray
         Min over the constrained collocation points of signal - threshold (mmHg), and its
         derivative with the schedule re-optimised.
@@ -76,9 +80,14 @@ class OptimalSensitivity:
         Re-simulated min margin of the nominal schedule and its derivative with that
         schedule kept fixed.
     kkt : KKTSensitivity
+        The post-optimal sensitivity of the NLP (active set, checks).
     result : antig.ocp.solve.OptimizationResult
+        The solve the sensitivities are taken at.
     timing : dict
         solve_s (IPOPT), kkt_s (the post-optimal sensitivities), ratio, ...
+    context : dict
+        What :func:`check_by_resolves` needs to re-solve (the ProtectionOCP, the
+        parametric model, the NLP parameter vector and bounds, directions, ...).
     check : dict or None
         Filled by :func:`check_by_resolves`.
     """
@@ -105,7 +114,28 @@ class OptimalSensitivity:
 
 
 def sensitivity_parameters(op: OptimizationProblem, params=None) -> tuple[list | str, str]:
-    """The requested parameter names and where they came from (argument or problem file)."""
+    """The requested parameter names and where they came from (argument or problem file).
+
+    Parameters
+    ----------
+    op : OptimizationProblem
+        The problem (its file's ``[sensitivity]`` section is read when ``params`` is None).
+    params : str or list of str, optional
+        Names given on the command line (``--params``).
+
+    Returns
+    -------
+    names : list of str or str
+        The requested names (unresolved; short names allowed).
+    where : str
+        ``"--params"`` or the file and key, for error messages.
+
+    Raises
+    ------
+    SensitivityError
+        If ``params`` is None and the file has no ``[sensitivity] parameters`` list, or
+        the section has other keys or a value that is not a list of names.
+    """
     if params is not None:
         return params, "--params"
     sec = op.problem.raw.get("sensitivity", {})

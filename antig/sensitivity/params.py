@@ -32,12 +32,35 @@ class SensitivityError(ValueError):
 
 
 def valid_parameter_names(spec: ModelSpec) -> list[str]:
-    """Every parameter name a sensitivity can be taken with respect to, sorted."""
+    """Every parameter name a sensitivity can be taken with respect to, sorted.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+        The model.
+
+    Returns
+    -------
+    list of str
+        :func:`antig.model.dae.free_parameter_names` without ``reflex.p_set``.
+    """
     return sorted(set(free_parameter_names(spec)) - {"reflex.p_set"})
 
 
 def parameter_unit(name: str) -> str:
-    """Internal model unit of parameter ``name`` (``walls.veins.B`` -> ``mmHg``)."""
+    """Internal model unit of parameter ``name`` (``walls.veins.B`` -> ``mmHg``).
+
+    Parameters
+    ----------
+    name : str
+        A full parameter name.
+
+    Returns
+    -------
+    str
+        The unit (``"mmHg"``, ``"cm"``, ``"s"``, ``"mmHg s/mL"``, ``"mmHg/G"``, ...;
+        ``"1"`` for dimensionless numbers and names not in the table).
+    """
     if name.startswith("levels.") or name.startswith("compartments.") and name.endswith(".height"):
         return "cm"
     if name.startswith("tissue_pressure_per_g."):
@@ -53,6 +76,7 @@ def resolve_parameters(names, spec: ModelSpec, where: str = "parameters") -> lis
     names : str or iterable of str
         Names, or one comma-separated string (``"A,B"``).
     spec : ModelSpec
+        The model whose parameters are valid.
     where : str
         What to name in an error (a file and key, or ``--params``).
 

@@ -45,11 +45,11 @@ class SimulationSensitivity:
     names : list of str
         theta.
     outputs : dict of str to numpy.ndarray
-        y(t) per output.
+        y(t) per output, in the output's unit (mmHg for pressures).
     d_outputs : dict of str to numpy.ndarray
-        (n_t, n_theta) d y(t) / d theta per output.
+        (n_t, n_theta) d y(t) / d theta per output (output unit per parameter unit).
     gz : numpy.ndarray
-        G(t).
+        G(t), G.
     info : dict
         Wall times.
     """
@@ -70,9 +70,13 @@ def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", 
     Parameters
     ----------
     pm : ParametricModel
+        The DAE with theta as parameters and its rest-state derivatives.
     profile : GProfile
+        G(t).
     suit : {"none", "standard"} or SuitSchedule
+        Bladder commands.
     pressure_breathing : bool
+        Whether pressure breathing follows its G schedule.
     outputs : sequence of str
         DAE outputs to differentiate (at least one).
     t_end, dt : float
@@ -85,6 +89,11 @@ def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", 
     Returns
     -------
     SimulationSensitivity
+
+    Raises
+    ------
+    KeyError
+        For an output name the DAE does not have.
     """
     dae = pm.dae
     unknown = [o for o in outputs if o not in dae.outputs]
@@ -130,7 +139,7 @@ def min_sensitivity(t, y, dy, t_from: float | None = None, t_to: float | None = 
     Parameters
     ----------
     t, y : numpy.ndarray
-        Grid and values.
+        Grid (s) and values, shape ``(n_t,)``.
     dy : numpy.ndarray
         (n_t, k) derivatives.
     t_from, t_to : float, optional
@@ -139,7 +148,7 @@ def min_sensitivity(t, y, dy, t_from: float | None = None, t_to: float | None = 
     Returns
     -------
     dict
-        ``value``, ``t_s``, ``d`` (k,).
+        ``value`` (unit of y), ``t_s``, ``d`` (k,) (unit of y per parameter unit).
     """
     act = np.ones(t.size, dtype=bool)
     if t_from is not None:
@@ -156,9 +165,11 @@ def crossing_sensitivity(t, y, dy, criterion: float, gz=None, t_from: float | No
     Parameters
     ----------
     t, y : numpy.ndarray
+        Grid (s) and values, shape ``(n_t,)``.
     dy : numpy.ndarray
         (n_t, k) derivatives.
     criterion : float
+        The level, in the unit of y (e.g. mmHg).
     gz : numpy.ndarray, optional
         G on the grid (then the G at the crossing and its derivative are returned).
     t_from : float, optional
@@ -167,8 +178,8 @@ def crossing_sensitivity(t, y, dy, criterion: float, gz=None, t_from: float | No
     Returns
     -------
     dict or None
-        ``t_s``, ``dt`` (k,), and ``g``, ``dg`` (k,) when ``gz`` is given; None if y never
-        falls through the criterion.
+        ``t_s``, ``dt`` (k,) (s per parameter unit), and ``g`` (G), ``dg`` (k,) when ``gz``
+        is given; None if y never falls through the criterion.
     """
     below = y < criterion
     if t_from is not None:
@@ -202,11 +213,30 @@ def tolerance_sensitivity(pm: ParametricModel, suit="standard", pressure_breathi
     during a gradual-onset run (``rate_g_per_s`` from 1 G to ``peak_g``); see
     :func:`crossing_sensitivity`.
 
+    Parameters
+    ----------
+    pm : ParametricModel
+        The DAE with theta as parameters.
+    suit : {"none", "standard"} or SuitSchedule, optional
+        Bladder commands (default the standard G-valve).
+    pressure_breathing : bool, optional
+        Whether pressure breathing follows its G schedule.
+    signal : str, optional
+        The output that defines the tolerance (default ``"p_eye"``).
+    criterion_mmHg : float, optional
+        Its threshold, mmHg (default 21).
+    rate_g_per_s : float, optional
+        Onset rate, G/s (default 0.1).
+    peak_g : float, optional
+        End of the ramp, G (default 10).
+    dt : float, optional
+        Output step, s.
+
     Returns
     -------
     dict or None
-        ``g`` (G), ``dg`` (k,) G per parameter unit, ``t_s``, ``dt``; None if the signal
-        never falls through the criterion.
+        ``g`` (G), ``dg`` (k,) G per parameter unit, ``t_s``, ``dt`` (s per parameter
+        unit); None if the signal never falls through the criterion.
     """
     from ..profiles import gradual_onset
 
