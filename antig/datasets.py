@@ -299,6 +299,11 @@ def read_toml(path: str | Path, error: type[Exception] = None) -> dict:
     Returns
     -------
     dict
+
+    Raises
+    ------
+    DataFileError or ``error``
+        If the file does not exist or is not valid TOML.
     """
     error = DataFileError if error is None else error
     path = Path(path)

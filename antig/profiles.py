@@ -441,7 +441,20 @@ class GProfile:
         return float(out) if out.ndim == 0 else out
 
     def linear(self, t):
-        """The unsmoothed piecewise-linear profile at ``t`` (numpy), G."""
+        """The unsmoothed piecewise-linear profile at ``t`` (numpy), G.
+
+        Constant (the first or last knot value) outside the knots.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time, s.
+
+        Returns
+        -------
+        float or ndarray
+            G, a float for a scalar ``t``, else an array of the shape of ``t``.
+        """
         out = np.interp(np.asarray(t, dtype=float), self._t, self._g)
         return float(out) if np.ndim(out) == 0 else out
 
@@ -487,7 +500,23 @@ class GProfile:
 
     # ----------------------------------------------------------------- derived profiles
     def with_smoothing(self, smooth_s: float) -> "GProfile":
-        """The same knots with another smoothing width ``smooth_s`` (s)."""
+        """The same knots with another smoothing width ``smooth_s`` (s).
+
+        Parameters
+        ----------
+        smooth_s : float
+            Smoothing width, s (> 0).
+
+        Returns
+        -------
+        GProfile
+            A new profile with the same knots and label.
+
+        Raises
+        ------
+        ValueError
+            For a non-positive ``smooth_s``.
+        """
         return GProfile(self._t, self._g, smooth_s=smooth_s, label=self._label)
 
     def thinned(self, tol_g: float = THIN_TOL_G) -> "GProfile":
@@ -495,6 +524,21 @@ class GProfile:
 
         The thinned piecewise-linear profile stays within ``tol_g`` of this one at every t
         (so does the smoothed one: the smoothing is an averaging kernel).
+
+        Parameters
+        ----------
+        tol_g : float, optional
+            Vertical tolerance, G (>= 0; default :data:`THIN_TOL_G`).
+
+        Returns
+        -------
+        GProfile
+            A new profile with a subset of the knots, the same smoothing width and label.
+
+        Raises
+        ------
+        ValueError
+            For a negative ``tol_g``.
         """
         t, g = thin_points(self._t, self._g, tol_g)
         return GProfile(t, g, smooth_s=self._w, label=self._label)
@@ -515,6 +559,11 @@ class GProfile:
         -------
         t, g : ndarray
             Sample times (s) and G values.
+
+        Raises
+        ------
+        ValueError
+            For a non-positive ``dt`` or a ``t_end`` not after the first knot.
         """
         dt = _positive("dt", dt)
         t_end = self.duration if t_end is None else _real("t_end", t_end)
@@ -535,6 +584,13 @@ class GProfile:
             Write the smooth profile on :meth:`samples` (``dt``) instead of the knots.
         t : array_like, optional
             Write the smooth profile at these times (s) instead of the knots.
+
+        Raises
+        ------
+        ValueError
+            If both ``dt`` and ``t`` are given.
+        OSError
+            If the file cannot be written.
 
         Notes
         -----
@@ -560,7 +616,13 @@ class GProfile:
                 f.write(f"{float(a)!r},{float(b)!r}\n")
 
     def describe(self) -> str:
-        """One line for plots and legends, e.g. ``'ROR 1-7 G at 6 G/s, hold 15 s'``."""
+        """One line for plots and legends, e.g. ``'ROR 1-7 G at 6 G/s, hold 15 s'``.
+
+        Returns
+        -------
+        str
+            The profile's label.
+        """
         return self._label
 
     def __repr__(self) -> str:
@@ -663,6 +725,13 @@ def gradual_onset(
     -------
     GProfile
         Knots at 0, ``lead_s``, the end of the onset, the end of the hold, the return.
+
+    Raises
+    ------
+    ValueError
+        For a G outside :data:`G_RANGE`, ``peak_g`` equal to ``baseline_g``, a
+        non-positive rate or smoothing width, or a negative time; the message names the
+        argument.
     """
     peak = _in_range("peak_g", peak_g, G_RANGE)
     base = _in_range("baseline_g", baseline_g, G_RANGE)
@@ -714,6 +783,13 @@ def rapid_onset(
     Returns
     -------
     GProfile
+
+    Raises
+    ------
+    ValueError
+        For a G outside :data:`G_RANGE`, ``peak_g`` equal to ``baseline_g``, a
+        non-positive rate or smoothing width, or a negative time; the message names the
+        argument.
     """
     peak = _in_range("peak_g", peak_g, G_RANGE)
     base = _in_range("baseline_g", baseline_g, G_RANGE)
@@ -746,6 +822,11 @@ def plateau(g: float, duration_s: float, smooth_s: float = SMOOTH_S) -> GProfile
     Returns
     -------
     GProfile
+
+    Raises
+    ------
+    ValueError
+        For ``g`` outside :data:`G_RANGE` or a non-positive duration or smoothing width.
     """
     gv = _in_range("g", g, G_RANGE)
     d = _positive("duration_s", duration_s)
@@ -797,6 +878,13 @@ def simulated_aerial_combat(
     Returns
     -------
     GProfile
+
+    Raises
+    ------
+    ValueError
+        Unless ``baseline_g < low_g < high_g`` within :data:`G_RANGE`, for ``cycles`` not a
+        positive integer, a non-positive rate, hold or smoothing width, or a negative
+        ``lead_s``.
     """
     lo = _in_range("low_g", low_g, G_RANGE)
     hi = _in_range("high_g", high_g, G_RANGE)
@@ -1098,6 +1186,13 @@ def impact_deceleration(
     Returns
     -------
     GProfile
+
+    Raises
+    ------
+    ValueError
+        For ``peak_g`` outside :data:`IMPACT_G_RANGE`, ``baseline_g`` outside
+        :data:`G_RANGE`, a non-positive duration or smoothing width, a negative lead or tail,
+        ``segments`` not an integer >= 4, or an unknown shape.
     """
     peak = _in_range("peak_g", peak_g, IMPACT_G_RANGE)
     base = _in_range("baseline_g", baseline_g, G_RANGE)

@@ -57,6 +57,13 @@ def aortic_wall_table(stretches=DEFAULT_STRETCHES) -> list[WallTableRow]:
     Returns
     -------
     list of WallTableRow
+        One row per stretch: pressures in mmHg, distensibilities in 1/mmHg, pulse-wave
+        speeds in m/s, for B as printed (dyn/cm^2) and read as N/m^2.
+
+    Raises
+    ------
+    ValueError
+        For a stretch that is not positive and finite.
     """
     const = load_seed_constants()
     aorta = load_arterial_segments()[0]  # Aorta ascendens, r = 1.47 cm, h = 0.164 cm
@@ -92,7 +99,18 @@ def aortic_wall_table(stretches=DEFAULT_STRETCHES) -> list[WallTableRow]:
 
 
 def format_wall_table(rows: list[WallTableRow]) -> str:
-    """Plain-text rendering of :func:`aortic_wall_table` with its provenance."""
+    """Plain-text rendering of :func:`aortic_wall_table` with its provenance.
+
+    Parameters
+    ----------
+    rows : list of WallTableRow
+        Rows of :func:`aortic_wall_table`.
+
+    Returns
+    -------
+    str
+        A header naming the source and units (mmHg, %/mmHg, m/s), then one line per row.
+    """
     head = (
         "Seed aorta (Table I row 1: r = 1.47 cm, h = 0.164 cm), A = 0.8; thick-walled tube,\n"
         "plane strain, quasi-static. 'printed': B = 11.35e4 dyn/cm^2 as printed;\n"
@@ -112,7 +130,18 @@ def format_wall_table(rows: list[WallTableRow]) -> str:
 
 
 def wall_table_records(rows: list[WallTableRow]) -> list[dict]:
-    """The table as a list of plain dicts (for JSON output)."""
+    """The table as a list of plain dicts (for JSON output).
+
+    Parameters
+    ----------
+    rows : list of WallTableRow
+        Rows of :func:`aortic_wall_table`.
+
+    Returns
+    -------
+    list of dict
+        One dict per row, its fields as keys (units in the field names).
+    """
     return [asdict(r) for r in rows]
 
 
@@ -168,7 +197,24 @@ def parameter_table_markdown(model: str = "reference-adult") -> str:
 
 
 def connection_diagram_mermaid(model: str = "reference-adult") -> str:
-    """The compartments and connections of a model as a Mermaid flowchart (for the docs)."""
+    """The compartments and connections of a model as a Mermaid flowchart (for the docs).
+
+    Parameters
+    ----------
+    model : str
+        Bundled model name or path.
+
+    Returns
+    -------
+    str
+        Mermaid ``flowchart LR`` source: one node per compartment (height in cm, region),
+        the left ventricle, one edge per connection and the heart's pumps.
+
+    Raises
+    ------
+    ModelFileError
+        If the model cannot be loaded.
+    """
     from .model.spec import load_model
 
     spec = load_model(model)

@@ -187,6 +187,11 @@ def input_expressions(dae: CirculationDAE, profile: GProfile, suit: Any = "none"
     -------
     casadi.SX
         Column of inputs ordered as ``dae.u_names``.
+
+    Raises
+    ------
+    ValueError
+        For a suit other than ``"none"``, ``"standard"`` or a SuitSchedule.
     """
     t = dae.t if t is None else t
     gz = profile(t)
@@ -246,6 +251,22 @@ class SimulationResult:
         """Moving average of an output over one cardiac cycle (pulsatile runs).
 
         For a beat-averaged run it returns the output unchanged.
+
+        Parameters
+        ----------
+        name : str
+            An output name.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_t,)``, in the output's unit: the trailing mean over one beat
+            (60 / hr seconds; over the first beat at the start of the run).
+
+        Raises
+        ------
+        KeyError
+            For an unknown output name.
         """
         y = self.outputs[name]
         if self.dae.fidelity != "pulsatile":
@@ -265,7 +286,18 @@ class SimulationResult:
         return out
 
     def summary(self) -> dict[str, float]:
-        """Scalar summary: minima of head-level pressures, heart-rate and output extremes."""
+        """Scalar summary: minima of head-level pressures, heart-rate and output extremes.
+
+        Returns
+        -------
+        dict of str to float
+            ``min_p_eye_mmHg`` and ``t_min_p_eye_s``, ``min_p_brain_mmHg``,
+            ``min_p_arch_mmHg``, ``min_co_L_per_min`` and ``rest_co_L_per_min`` (all of
+            :meth:`beat_average`), ``max_hr_per_min``, ``max_gz`` (G),
+            ``max_leg_pooling_mL`` (largest rise of the thigh and calf venous volume) and
+            ``blood_volume_drift_rel`` (largest relative change of the circulating
+            volume, dimensionless).
+        """
         p_eye = self.beat_average("p_eye")
         p_brain = self.beat_average("p_brain")
         k = int(np.argmin(p_eye))
@@ -295,7 +327,16 @@ class SimulationResult:
         return float((v - v[0]).max())
 
     def columns(self) -> list[tuple[str, np.ndarray]]:
-        """Trajectory columns: ``t_s``, ``gz``, then every output with its unit tag."""
+        """Trajectory columns: ``t_s``, ``gz``, then every output with its unit tag.
+
+        Suit pressures are converted from mmHg to kPa (``suit_<bladder>_kPa``).
+
+        Returns
+        -------
+        list of tuple of (str, numpy.ndarray)
+            Column name and its values, shape ``(n_t,)`` each, in the order of
+            ``trajectory.csv``.
+        """
         cols = [("t_s", self.t), ("gz", self.outputs["gz"])]
         for name, y in self.outputs.items():
             if name == "gz":
@@ -310,9 +351,15 @@ class SimulationResult:
     def write(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``trajectory.csv`` and ``summary.json`` into ``out_dir`` (atomically).
 
+        Parameters
+        ----------
+        out_dir : str or Path
+            Output directory (created); existing files of those names are replaced.
+
         Returns
         -------
         dict of str to Path
+            ``"trajectory"`` and ``"summary"``: the written files.
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

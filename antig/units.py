@@ -214,6 +214,11 @@ def known_units(dim: str | None = None) -> list[str]:
     Returns
     -------
     list of str
+
+    Raises
+    ------
+    UnitError
+        For an unknown dimension (the message lists the known ones).
     """
     if dim is None:
         return sorted(_UNITS)
@@ -234,6 +239,11 @@ def mmhg_per_cm_per_g(rho_g_per_cm3: float) -> float:
     -------
     float
         ``rho * g0 / (dyn/cm^2 per mmHg)``; 0.772 mmHg/cm for rho = 1.05.
+
+    Raises
+    ------
+    ValueError
+        For a density that is not positive and finite.
     """
     if not (rho_g_per_cm3 > 0 and math.isfinite(rho_g_per_cm3)):
         raise ValueError(f"density must be positive and finite, got {rho_g_per_cm3}")

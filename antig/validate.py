@@ -288,5 +288,16 @@ def format_table(rows: list[ValidationRow]) -> str:
 
 
 def rows_as_dicts(rows: list[ValidationRow]) -> list[dict]:
-    """The rows as plain dicts (for JSON and plots)."""
+    """The rows as plain dicts (for JSON and plots).
+
+    Parameters
+    ----------
+    rows : list of ValidationRow
+        Rows of :func:`validation_table`.
+
+    Returns
+    -------
+    list of dict
+        One dict per row, its fields as keys (units in the field names).
+    """
     return [asdict(r) for r in rows]
