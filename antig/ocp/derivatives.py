@@ -202,7 +202,7 @@ class StructuredDerivatives:
         self.S_rows = S_rows
 
     def functions(self, w: ca.MX, P: ca.MX, g: ca.MX, f: ca.MX, point_args, point_mu, pf: PointFunctions | None = None,
-                  parallelization: str = "serial") -> dict:
+                  parallelization: str = "serial", grad_f: ca.MX | None = None) -> dict:
         """nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` for the NLP (w, P, f, g).
 
         ``point_args(w, P)`` gives the mapped point inputs (V, T, H, E, Pm) as MX;
@@ -219,7 +219,8 @@ class StructuredDerivatives:
         hnz = ca.vec(hmap(V, point_mu(lam_g), Tq, Hq, Eq, Pm))
         H = ca.MX(self.hess_sparsity, ca.mtimes(self.M_H, hnz) + lam_f * self.hf_nz)
         return {
-            "grad_f": ca.Function("nlp_grad_f", [w, P], [f, ca.gradient(f, w)], ["x", "p"], ["f", "grad_f_x"]),
+            "grad_f": ca.Function("nlp_grad_f", [w, P], [f, ca.gradient(f, w) if grad_f is None else grad_f],
+                                  ["x", "p"], ["f", "grad_f_x"]),
             "jac_g": ca.Function("nlp_jac_g", [w, P], [g, J], ["x", "p"], ["g", "jac_g_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [w, P, lam_f, lam_g], [H],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),

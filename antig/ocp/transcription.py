@@ -459,8 +459,61 @@ def _interval_function(stage: StageModel, tau, C, D, u_scale: float) -> ca.Funct
     return ca.Function("interval", [Xs, Zs, ua, ub, Es, tc, hs, Ps], [ca.vertcat(*res), x_end, ca.vertcat(*sigs)])
 
 
+class _QuadraticForm:
+    """f(w) = 1/2 w' H w + q' w with H sparse symmetric, built from 2x2 blocks and linear terms."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._r, self._c, self._v = [], [], []
+        self.q = np.zeros(n)
+
+    def copy(self) -> "_QuadraticForm":
+        out = _QuadraticForm(self.n)
+        out._r, out._c, out._v, out.q = list(self._r), list(self._c), list(self._v), self.q.copy()
+        return out
+
+    def add_pairs(self, ia, ib, m_aa, m_ab, m_bb):
+        """Add sum_k [a b] [[m_aa, m_ab], [m_ab, m_bb]] [a b]' for the variable pairs (ia, ib)."""
+        ia, ib = np.asarray(ia), np.asarray(ib)
+        m_aa, m_ab, m_bb = (np.broadcast_to(np.asarray(m, dtype=float), ia.shape) for m in (m_aa, m_ab, m_bb))
+        # 1/2 w' H w = the sum above: H holds twice the coefficients
+        self._r += [ia, ia, ib, ib]
+        self._c += [ia, ib, ia, ib]
+        self._v += [2 * m_aa, 2 * m_ab, 2 * m_ab, 2 * m_bb]
+
+    def add_linear(self, idx, coef):
+        np.add.at(self.q, np.asarray(idx), np.asarray(coef, dtype=float))
+
+    @staticmethod
+    def combine(parts) -> "_QuadraticForm":
+        """sum of weight * form over (form, weight) pairs."""
+        out = _QuadraticForm(parts[0][0].n)
+        for f, wgt in parts:
+            out._r += f._r
+            out._c += f._c
+            out._v += [v * wgt for v in f._v]
+            out.q += wgt * f.q
+        return out
+
+    def hessian(self) -> sp.csc_matrix:
+        if not self._r:
+            return sp.csc_matrix((self.n, self.n))
+        H = sp.coo_matrix((np.concatenate(self._v), (np.concatenate(self._r), np.concatenate(self._c))),
+                          shape=(self.n, self.n)).tocsc()
+        H.sum_duplicates()
+        return H
+
+    def expression(self, w: ca.MX) -> ca.MX:
+        H = _to_casadi(self.hessian())
+        return 0.5 * ca.dot(w, ca.mtimes(H, w)) + ca.dot(ca.DM(self.q), w)
+
+    def gradient(self, w: ca.MX) -> ca.MX:
+        return ca.mtimes(_to_casadi(self.hessian()), w) + ca.DM(self.q)
+
+
 class _Structured:
-    """What :meth:`Transcription.derivative_options` needs to assemble structured derivatives."""
+    """What :meth:`Transcription.derivative_options` needs to assemble structured derivatives
+    (``f`` is the objective as a :class:`_QuadraticForm`)."""
 
     def __init__(self, pf, T, S_rows, A, w, P, f, g, V, TQ, HQ, EQ, PQ, parallelization):
         self.pf, self.T, self.S_rows, self.A = pf, T, S_rows, A
@@ -471,13 +524,7 @@ class _Structured:
 
     def options(self, compile_c: bool = False, verbose: bool = False) -> dict:
         if self._sd is None:
-            # the objective is quadratic in w by construction (effort, smoothness, slacks):
-            # its Hessian is a constant, checked at two points
-            F_h = ca.Function("hf", [self.w], [ca.hessian(self.f, self.w)[0]])
-            Hf = F_h(np.zeros(self.w.numel()))
-            if float(ca.norm_inf(F_h(np.linspace(-1.0, 1.0, self.w.numel())) - Hf)) > 1e-9 * (1 + float(ca.norm_inf(Hf))):
-                raise ValueError("structured derivatives need an objective quadratic in the decisions")
-            self._sd = StructuredDerivatives(self.pf, self.T, self.S_rows, self.A, sp.csc_matrix(Hf.sparse()))
+            self._sd = StructuredDerivatives(self.pf, self.T, self.S_rows, self.A, self.f.hessian())
         sd = self._sd
         pf = compiled(self.pf, verbose=verbose) if compile_c else self.pf
         nr, n_pts = self.pf.nr, sd.n_pts
@@ -486,7 +533,8 @@ class _Structured:
         def mu(lam_g):
             return ca.reshape(lam_g[[int(i) for i in rows]], nr, n_pts)
 
-        return sd.functions(self.w, self.P, self.g, self.f, self.args, mu, pf, self.parallelization)
+        return sd.functions(self.w, self.P, self.g, self.f.expression(self.w), self.args, mu, pf,
+                            self.parallelization, grad_f=self.f.gradient(self.w))
 
 
 def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
@@ -633,19 +681,11 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     ua = ca.SX.sym("ua", nc)  # scaled controls at the interval ends
     ub = ca.SX.sym("ub", nc)
     hs = ca.SX.sym("h")
-    eff = 0
-    for j in range(1, d + 1):
-        cj = (ua + tau[j] * (ub - ua)) * U_SCALE_KPA
-        eff = eff + hs * B[j] * ca.dot(ca.DM(cw), cj if objective == "effort-l1" else cj**2)
-    F_eff = ca.Function("interval_effort", [ua, ub, hs], [eff]).map(N, "serial")
-    UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
-    UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
     if e_as_decision:
         E = ca.reshape(W(ix_e.T), ne, N * d)
     else:
         E = ca.reshape(P_sym[[int(i) for i in ix_p_e.T.ravel()]], ne, N * d)
     Pm = P_sym[[int(i) for i in ix_p_model]] if npar else ca.MX(0, 1)
-    HK = ca.DM(hk).T
     n_pts = N * d
     lin = _LinearRows(nw, n_P)
     if shooting:
@@ -667,6 +707,9 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         z_guess = np.zeros(0) if not nz else (np.ones(nz) if stage.z_guess is None
                                                 else np.asarray(stage.z_guess, dtype=float) / z_scale)
         XN = ca.horzcat(*[W(ix_x[k, 0]) for k in range(N)])
+        UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
+        UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
+        HK = ca.DM(hk).T
         V0 = ca.vertcat(ca.repmat(XN, d, 1), ca.repmat(ca.DM(z_guess), d, N))
         TC = ca.DM(t_col.reshape(N, d).T)
         _, XE, SIG = step.map(N, "serial")(V0, XN, UA, UB, E, TC, HK, ca.repmat(Pm, 1, N))
@@ -729,28 +772,48 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     coef = U_SCALE_KPA / (r_ref * hk[kk])
     lin.add_w(off + np.arange(nc * N), ix_u[ci, kk + 1], coef)
     lin.add_w(off + np.arange(nc * N), ix_u[ci, kk], -coef)
-    du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(nc) for k in range(N)]) * U_SCALE_KPA
-    h_rows = np.tile(hk, nc)
-    smooth = smoothness * ca.sumsqr(du / ca.DM(np.sqrt(h_rows))) / nc
-    effort = ca.sum2(F_eff(UA, UB, HK))
+    # objective: explicit quadratic form f = 1/2 w' H_f w + q_f' w (its gradient and
+    # constant Hessian need no automatic differentiation: that cost more than the whole
+    # NLP at 1000 intervals). Effort: the Radau quadrature of c^2 (exact for the
+    # piecewise-quadratic integrand) per interval and control, with c linear between the
+    # interval ends a = u_k, b = u_k+1 (scaled); l1 effort: of c; smoothness:
+    # smoothness * sum (U (b - a))^2 / h / nc.
+    ci, kk = np.repeat(np.arange(nc), N), np.tile(np.arange(N), nc)
+    ia, ib = ix_u[ci, kk], ix_u[ci, kk + 1]
+    wq = hk[kk] * cw[ci]
+    quad = _QuadraticForm(nw)
+    if objective == "effort-l1":
+        quad.add_linear(ia, wq * U_SCALE_KPA * np.sum(B[1:] * (1 - tau[1:])))
+        quad.add_linear(ib, wq * U_SCALE_KPA * np.sum(B[1:] * tau[1:]))
+    else:
+        m_aa, m_ab, m_bb = (np.sum(B[1:] * v) for v in ((1 - tau[1:]) ** 2, (1 - tau[1:]) * tau[1:], tau[1:] ** 2))
+        quad.add_pairs(ia, ib, wq * U_SCALE_KPA**2 * m_aa, wq * U_SCALE_KPA**2 * m_ab, wq * U_SCALE_KPA**2 * m_bb)
+    effort_q = quad.copy()
+    smooth_q = _QuadraticForm(nw)
+    c_sm = smoothness * U_SCALE_KPA**2 / hk[kk] / nc
+    smooth_q.add_pairs(ia, ib, c_sm, -c_sm, c_sm)
     J_ref = (c_max if objective == "effort-l1" else c_max**2) * (t_end - t0)
     if elastic:
         off = lin.block("elastic", n_pts, 0.0, np.inf)
         lin.add_w(off + np.arange(n_pts), np.full(n_pts, ix_S), 1.0)
         lin.add_w(off + np.arange(n_pts), ix_s, -1.0)
         ubx[ix_s[~active]] = 0.0
-        s = W(ix_s) * CONSTRAINT_SCALE_MMHG
+        # peak slack, then 0.1 of the time-mean slack (mmHg, scaled), then a tiny effort
         qw = np.concatenate([hk[k] * B[1:] for k in range(N)])
-        s_int = ca.dot(ca.DM(qw), s)
-        obj = w_sym[ix_S] + 0.1 * s_int / CONSTRAINT_SCALE_MMHG / (t_end - t0) \
-            + elastic_effort_weight * (effort + smooth) / J_ref
+        obj_q = _QuadraticForm.combine([(effort_q, elastic_effort_weight / J_ref), (smooth_q, elastic_effort_weight / J_ref)])
+        obj_q.add_linear(np.array([ix_S]), np.array([1.0]))
+        obj_q.add_linear(ix_s, 0.1 * qw / (t_end - t0))
     elif ix_P is not None:
         off = lin.block("peak", nc * (N + 1), 0.0, np.inf)
         lin.add_w(off + np.arange(nc * (N + 1)), np.full(nc * (N + 1), ix_P), 1.0)
         lin.add_w(off + np.arange(nc * (N + 1)), ix_u.ravel(), -1.0)
-        obj = w_sym[ix_P] + 1e-3 * (effort + smooth) / J_ref
+        obj_q = _QuadraticForm.combine([(effort_q, 1e-3 / J_ref), (smooth_q, 1e-3 / J_ref)])
+        obj_q.add_linear(np.array([ix_P]), np.array([1.0]))
     else:
-        obj = (effort + smooth) / J_ref
+        obj_q = _QuadraticForm.combine([(effort_q, 1.0 / J_ref), (smooth_q, 1.0 / J_ref)])
+    obj = obj_q.expression(w_sym)
+    effort = effort_q.expression(w_sym)
+    smooth = smooth_q.expression(w_sym)
     A, Bp = lin.matrices()
     Sy = sp.csc_matrix((np.ones(len(y_rows)), (np.asarray(y_rows), np.arange(len(y_rows)))),
                        shape=(lin.n, int(y.numel())))
@@ -770,7 +833,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     )
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
     if pf is not None:
-        tr.info["structured"] = _Structured(pf, T, S_rows, A, w_sym, P_sym, obj, g, Vall, TQ, HQ, EQ, PQ,
+        tr.info["structured"] = _Structured(pf, T, S_rows, A, w_sym, P_sym, obj_q, g, Vall, TQ, HQ, EQ, PQ,
                                             parallelization)
     tr.build_s = time.perf_counter() - started
     return tr
