@@ -50,6 +50,30 @@ class PointFunctions:
     ``r(v, t, h, e, p) -> r`` (nr); ``jac(v, t, h, e, p) -> nonzeros of dr/dv`` in the CSC
     order of ``jac_sparsity``; ``hess(v, mu, t, h, e, p) -> nonzeros of d2(mu' r)/dv2``
     (full symmetric) in the order of ``hess_sparsity``.
+
+    Attributes
+    ----------
+    r : casadi.Function
+        ``(v, t, h, e, p) -> r``: the point outputs (nr,) = (h ode / x_scale (nx),
+        alg / alg_scale (nz), signal / signal scale (1)) from the point inputs ``v`` (nv,)
+        (scaled x, scaled z, scaled command, and the exogenous inputs when they are
+        decisions), the time ``t``, the interval length ``h``, the exogenous inputs ``e``
+        when they are parameters (empty otherwise) and the model parameters ``p``.
+    jac : casadi.Function
+        ``(v, t, h, e, p) -> jac_nz``: the nonzeros of dr/dv as a dense column, in the
+        (CSC) nonzero order of ``jac_sparsity``.
+    hess : casadi.Function
+        ``(v, mu, t, h, e, p) -> hess_nz``: the nonzeros of d2(mu' r)/dv2 for the point
+        multipliers ``mu`` (nr,) as a dense column, in the nonzero order of
+        ``hess_sparsity``.
+    jac_sparsity : casadi.Sparsity
+        Pattern of dr/dv, (nr, nv).
+    hess_sparsity : casadi.Sparsity
+        Pattern of d2(mu' r)/dv2, (nv, nv), both triangles.
+    nv : int
+        Number of point inputs: nx + nz + nc (+ ne when the exogenous inputs are decisions).
+    nr : int
+        Number of point outputs: nx + nz + 1.
     """
 
     r: ca.Function
@@ -62,7 +86,34 @@ class PointFunctions:
 
 
 def point_functions(stage, u_scale: float, signal_scale: float, e_as_decision: bool) -> PointFunctions:
-    """Build the SX point functions of a :class:`~antig.ocp.transcription.StageModel`."""
+    """Build the SX point functions of a :class:`~antig.ocp.transcription.StageModel`.
+
+    The point inputs are scaled (x / x_scale, z / z_scale, command / ``u_scale``); the
+    stage function ``stage.f`` is evaluated on the unscaled values. The outputs are the
+    nonlinear part of the collocation rows of one point: ``h * ode / x_scale`` (the Radau
+    differentiation term is linear and stays out), ``alg / stage.alg_scale`` and
+    ``signal / signal_scale``.
+
+    Parameters
+    ----------
+    stage : StageModel
+        The semi-explicit DAE (``stage.f``, ``x_scale``, ``z_scale``, ``alg_scale``).
+    u_scale : float
+        Control units per unit of the scaled command (the transcription passes
+        ``U_SCALE_KPA`` = 10 kPa).
+    signal_scale : float
+        Signal units per unit of the scaled path signal (the transcription passes
+        ``CONSTRAINT_SCALE_MMHG`` = 10 mmHg).
+    e_as_decision : bool
+        The exogenous inputs are decisions: they join the point inputs ``v`` (unscaled,
+        last ne entries) and the ``e`` input is empty; otherwise ``e`` (ne,) is an input
+        of its own.
+
+    Returns
+    -------
+    PointFunctions
+        SX functions ``r``, ``jac``, ``hess`` with their sparsity patterns.
+    """
     nx, nz, nc, ne, npar = stage.dims
     ne_dec = ne if e_as_decision else 0
     nv = nx + nz + nc + ne_dec
@@ -117,6 +168,7 @@ class StructuredDerivatives:
     Parameters
     ----------
     pf : PointFunctions
+        The point functions whose sparsity patterns the global patterns are built from.
     T : scipy.sparse matrix (nv * n_pts, n_w)
         Point inputs from the decisions: v_all = T w (point-major: rows q * nv + i).
     S_rows : numpy.ndarray (n_pts, nr) of int
@@ -124,7 +176,30 @@ class StructuredDerivatives:
     A : scipy.sparse matrix (n_g, n_w)
         The linear part of g in w.
     Hf : scipy.sparse matrix (n_w, n_w)
-        The (constant) Hessian of the objective, full symmetric.
+        The (constant) Hessian of the objective, full symmetric (its upper triangle is used).
+
+    Attributes
+    ----------
+    pf : PointFunctions
+        As given.
+    n_pts, n_g, n_w : int
+        Numbers of points, constraints and decisions.
+    S_rows : numpy.ndarray (n_pts, nr) of int
+        As given.
+    jac_sparsity : casadi.Sparsity
+        Pattern of dg/dw, (n_g, n_w): the point entries mapped through T and S, and A.
+    M_J : casadi.DM (jac_sparsity.nnz(), n_pts * nnz(dr/dv))
+        Constant map from the stacked point Jacobian nonzeros (point-major) to the
+        nonzeros of dg/dw.
+    a_nz : casadi.DM (jac_sparsity.nnz(),)
+        The entries of A in the nonzero order of ``jac_sparsity``.
+    hess_sparsity : casadi.Sparsity
+        Upper-triangular pattern of the Hessian of the Lagrangian, (n_w, n_w).
+    M_H : casadi.DM (hess_sparsity.nnz(), n_pts * nnz(d2(mu' r)/dv2))
+        Constant map from the stacked point Hessian nonzeros to the upper-triangle
+        nonzeros of sum_q T_q' d2(mu_q' r)/dv2 T_q.
+    hf_nz : casadi.DM (hess_sparsity.nnz(),)
+        The upper triangle of ``Hf`` in the nonzero order of ``hess_sparsity``.
     """
 
     def __init__(self, pf: PointFunctions, T, S_rows: np.ndarray, A, Hf):
@@ -205,8 +280,37 @@ class StructuredDerivatives:
                   parallelization: str = "serial") -> dict:
         """nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` for the NLP (w, P, f, g).
 
-        ``point_args(w, P)`` gives the mapped point inputs (V, T, H, E, Pm) as MX;
-        ``point_mu(lam_g)`` the point multipliers (nr, n_pts).
+        ``point_args`` are the mapped point inputs (V, T, H, E, Pm), expressions of (w, P); ``point_mu(lam_g)`` gives the point multipliers (nr, n_pts).
+
+        Parameters
+        ----------
+        w : casadi.MX
+            The decision symbol (n_w,).
+        P : casadi.MX
+            The NLP parameter symbol.
+        g : casadi.MX
+            The constraint expression (n_g,) of (w, P); returned with the Jacobian.
+        f : casadi.MX
+            The objective expression of w; its gradient is taken by CasADi, its Hessian is
+            the constant ``Hf`` given to the constructor.
+        point_args : tuple of casadi.MX or casadi.DM
+            (V (nv, n_pts), T (1, n_pts), H (1, n_pts), E (ne or 0, n_pts), Pm
+            (npar, n_pts)): the inputs of the point functions at every point, columns in
+            point order.
+        point_mu : callable
+            ``lam_g`` (MX, (n_g,)) -> the point multipliers mu = S' lam_g (MX, (nr, n_pts)).
+        pf : PointFunctions, optional
+            The point functions to evaluate (e.g. :func:`compiled`), with the sparsity
+            patterns of the ones the maps were built from; default ``self.pf``.
+        parallelization : str
+            ``Function.map`` mode over the points ("serial", "unroll", "thread", "openmp").
+
+        Returns
+        -------
+        dict
+            ``{"grad_f": (x, p) -> (f, grad_f_x), "jac_g": (x, p) -> (g, jac_g_x),
+            "hess_lag": (x, p, lam_f, lam_g) -> triu_hess_gamma_x_x}`` (casadi.Function;
+            the Hessian of the Lagrangian as its upper triangle), to pass as nlpsol options.
         """
         pf = pf or self.pf
         V, Tq, Hq, Eq, Pm = point_args
@@ -227,7 +331,13 @@ class StructuredDerivatives:
 
 
 def cache_dir() -> Path:
-    """Where compiled point functions are kept: ``$ANTIG_CACHE_DIR`` or ``~/.cache/antig``."""
+    """Where compiled point functions are kept: ``$ANTIG_CACHE_DIR`` or ``~/.cache/antig``.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``compiled`` subdirectory of that root (not created here).
+    """
     root = os.environ.get("ANTIG_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "antig")
     return Path(root) / "compiled"
 
@@ -238,6 +348,28 @@ def compiled(pf: PointFunctions, flags: tuple[str, ...] = ("-O1",), verbose: boo
     The cache key is the SHA-256 of the generated C source and the compiler flags, so any
     change of the model structure, the settings that enter the point functions or CasADi's
     code generator compiles anew; a parameter VALUE change does not (parameters are inputs).
+
+    Parameters
+    ----------
+    pf : PointFunctions
+        SX point functions (from :func:`point_functions`).
+    flags : tuple of str
+        Compiler flags (part of the cache key).
+    verbose : bool
+        Print the compiler command when compiling.
+
+    Returns
+    -------
+    PointFunctions
+        ``r``, ``jac``, ``hess`` loaded from the shared library (``casadi.external``) in
+        :func:`cache_dir`, with the sparsity patterns and sizes of ``pf``.
+
+    Raises
+    ------
+    RuntimeError
+        If no C compiler is found (``$CC``, default ``gcc``, then ``cc``).
+    subprocess.CalledProcessError
+        If the compiler fails.
     """
     cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if cc is None:
