@@ -280,7 +280,8 @@ class StructuredDerivatives:
                   parallelization: str = "serial") -> dict:
         """nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` for the NLP (w, P, f, g).
 
-        ``point_args`` are the mapped point inputs (V, T, H, E, Pm), expressions of (w, P); ``point_mu(lam_g)`` gives the point multipliers (nr, n_pts).
+        ``point_args`` are the mapped point inputs (V, T, H, E, Pm), expressions of (w, P);
+        ``point_mu(lam_g)`` gives the point multipliers (nr, n_pts).
 
         Parameters
         ----------
