@@ -98,7 +98,53 @@ CONSTRAINT_SCALE_MMHG = 10.0
 
 @dataclass
 class OCPSettings:
-    """What to optimise (units in the names; pressures of the command in kPa)."""
+    """What to optimise (units in the names; pressures of the command in kPa).
+
+    Attributes
+    ----------
+    signal : str
+        The path-constraint signal, a key of ``dae.outputs`` (``"p_eye"``, ``"p_eye_sys"``,
+        ``"p_arch"``, ``"p_brain"``), mmHg.
+    min_mmHg : float
+        Threshold of the path constraint ``signal >= min_mmHg``, mmHg.
+    from_s : float or None
+        The path constraint holds from this time on, s (a breakpoint of :func:`mesh`);
+        None: from t0.
+    above_g : float or None
+        The path constraint holds only where the profile's G exceeds this value, G; None:
+        at any G.
+    objective : {"effort", "effort-l1", "peak"}
+        Integral of the (bladder-weighted) squared command, kPa^2 s; integral of the
+        command, kPa s; or the peak command, kPa (plus 1e-3 of the effort). See the module
+        notes.
+    smoothness : float
+        Weight of the mean integral of (dc/dt)^2 (kPa^2/s) added to the effort (s^2 for
+        the "effort" objective).
+    bladders : {"shared", "separate"}
+        One command for all suit bladders, or one per bladder.
+    max_kPa : float
+        Command bound 0 <= c <= max_kPa, kPa.
+    rate_limit_kPa_per_s : float
+        Bound on the command's rate |dc/dt| between interval boundaries, kPa/s.
+    delay_s : float or None
+        Hardware delay of the suit, s (None: the model's). Not read by the transcription:
+        a delay reaches it through the model (``[suit] delay_s`` replaces the suit's delay
+        in :func:`antig.problem.load_problem`).
+    pressure_breathing : bool
+        Pressure breathing for G follows its schedule (the ``pbg`` exogenous samples, or
+        its G law when G is a decision); False: no mask pressure.
+    transcription : {"collocation", "multiple-shooting"}
+        Radau collocation, or multiple shooting (``shooting`` of :func:`collocate`).
+    derivatives : {"structured", "compiled", "automatic"}
+        How IPOPT gets the NLP derivatives (:meth:`Transcription.derivative_options`): the
+        default of :func:`make_solver`.
+    intervals : int
+        Number of intervals N.
+    tol : float
+        IPOPT's convergence tolerance (``ipopt.tol``).
+    max_iter : int
+        IPOPT's iteration limit (``ipopt.max_iter``).
+    """
 
     signal: str = "p_eye"
     min_mmHg: float = 21.0
@@ -125,6 +171,28 @@ class StageModel:
     ``f(t, x, z, c, e, p) -> (ode, alg, y)``: states x (nx), algebraic variables z (nz),
     controls c (nc, piecewise linear between interval boundaries), exogenous inputs e
     (ne, sampled at the collocation times), parameters p (np); y is the path signal.
+
+    Attributes
+    ----------
+    f : casadi.Function
+        ``(t, x, z, c, e, p) -> (ode (nx,), alg (nz,), y (scalar))`` on unscaled values
+        (:func:`circulation_stage`: model units, c in kPa, e = G and pbg mmHg, y mmHg).
+    x_scale : numpy.ndarray (nx,)
+        State scaling: the NLP decisions are x / x_scale.
+    z_scale : numpy.ndarray (nz,)
+        Algebraic-variable scaling: the decisions are z / z_scale (empty when nz = 0).
+    x_lb : numpy.ndarray (nx,)
+        Lower bounds of the unscaled states at every state node, -inf where none.
+    alg_scale : float
+        The algebraic residuals enter g divided by it.
+    z_guess : numpy.ndarray (nz,) or None
+        Unscaled guess of the algebraic variables for multiple shooting's Newton solve of
+        each step (default: z = z_scale).
+    c_weights : numpy.ndarray (nc,) or None
+        Weight of each control in the effort (default 1/nc each).
+    x_names, e_names, p_names : list of str
+        Names of the states, exogenous inputs and parameters; the NLP parameter names
+        are built from them (``p_names``, ``"x0.<state>"``, ``"<e>[k]"``).
     """
 
     f: ca.Function
@@ -145,7 +213,28 @@ class StageModel:
 
 
 def radau_matrices(d: int = DEGREE):
-    """tau (d+1: 0 and the Radau points), C (derivative), D (end value), B (quadrature)."""
+    """tau (d+1: 0 and the Radau points), C (derivative), D (end value), B (quadrature).
+
+    Of the Lagrange basis polynomials l_r on the nodes tau (on [0, 1]).
+
+    Parameters
+    ----------
+    d : int
+        Number of Radau IIA collocation points (degree).
+
+    Returns
+    -------
+    tau : numpy.ndarray (d+1,)
+        0 and the Radau points; the last is 1.
+    C : numpy.ndarray (d+1, d+1)
+        ``C[r, j]`` = dl_r/dtau at tau_j: the derivative of the state polynomial at tau_j
+        is sum_r C[r, j] X_r per unit tau (divide by the interval length for d/dt).
+    D : numpy.ndarray (d+1,)
+        ``D[r]`` = l_r(1): the end value of the polynomial is sum_r D[r] X_r.
+    B : numpy.ndarray (d+1,)
+        ``B[r]`` = integral of l_r over [0, 1]: quadrature weights (B[0] = 0 up to
+        rounding).
+    """
     tau = np.concatenate([[0.0], ca.collocation_points(d, "radau")])
     C = np.zeros((d + 1, d + 1))
     D = np.zeros(d + 1)
@@ -168,6 +257,115 @@ class Transcription:
     """The parametric NLP of one problem structure and how to read its solution.
 
     See the module notes for the contract (``nlp``, bounds, ``p_names``, index maps).
+    d = :data:`DEGREE` = 3 collocation points per interval; nc controls (n_groups suit
+    commands for the circulation problems), ne exogenous inputs, npar model parameters.
+
+    Attributes
+    ----------
+    stage : StageModel
+        The transcribed model.
+    t0, t_end : float
+        Horizon (s for the circulation problems).
+    N : int
+        Number of intervals.
+    h : float
+        The longest interval length (the largest step of ``t_grid``).
+    t_grid : numpy.ndarray (N+1,)
+        Interval boundaries from t0 to t_end: the control times.
+    t_colloc : numpy.ndarray (N*d,)
+        Collocation times t_grid[k] + tau_j (t_grid[k+1] - t_grid[k]), j = 1..d, interval
+        by interval (the interval ends included, t0 not).
+    nlp : dict
+        ``{"x": w, "p": P, "f": f, "g": g}`` (casadi.MX), see the module notes.
+    lbx, ubx : numpy.ndarray (n_w,)
+        Bounds of the (scaled) decisions: commands in [0, c_max / U_SCALE_KPA], states
+        above ``stage.x_lb / x_scale``, slacks >= 0.
+    lbg, ubg : numpy.ndarray (n_g,)
+        Bounds of the constraints as built; the path rows hold threshold / sig_scale where
+        active, -inf elsewhere (:meth:`signal_bounds` makes new ones).
+    p_names : list of str
+        Name of every entry of P.
+    p_default : numpy.ndarray (n_P,)
+        The default P: nominal model parameters, initial state (unscaled), exogenous
+        samples.
+    ix_p_model : numpy.ndarray (npar,) of int
+        Indices of the model parameters in P.
+    ix_p_x0 : numpy.ndarray (nx,) of int
+        Indices of the initial state in P (model units, unscaled).
+    ix_p_e : numpy.ndarray (ne, N*d) of int or None
+        Indices of the exogenous samples in P; None when they are decisions.
+    elastic : bool
+        The path constraint has slacks (the elastic problem).
+    objective : str
+        ``"effort"``, ``"effort-l1"`` or ``"peak"``.
+    ix_x : numpy.ndarray (N, d+1, nx) of int
+        Scaled states (x / x_scale) in w at the start and the d collocation points of every
+        interval; (N, 1, nx), the interval starts only, with multiple shooting.
+    ix_z : numpy.ndarray (N, d, nz) of int
+        Scaled algebraic variables (z / z_scale) at the collocation points; (N, 0, nz) with
+        multiple shooting.
+    ix_u : numpy.ndarray (nc, N+1) of int
+        Scaled commands (control / U_SCALE_KPA: kPa / 10 kPa) at ``t_grid``.
+    ix_s : numpy.ndarray (N*d,) of int or None
+        Elastic slacks of the path constraint at the collocation points, in units of
+        ``sig_scale`` (10 mmHg); fixed at 0 where the constraint was inactive at the build.
+    ix_S : int or None
+        The peak slack (>= every slack, same units).
+    ix_P : int or None
+        The peak command ("peak" objective, not elastic): >= every scaled command.
+    ix_e : numpy.ndarray (ne, N*d) of int or None
+        Exogenous decisions (unscaled: G in G) at the collocation points; None when they
+        are parameters.
+    ig_dyn : numpy.ndarray (N*d*(nx+nz),) of int
+        Collocation rows h_k ode / x_scale - sum_r C[r, j] X_r (X scaled) and
+        alg / alg_scale: point q owns rows q (nx + nz) + (0 .. nx + nz - 1), its nx
+        dynamics then its nz algebraic rows; empty with multiple shooting.
+    ig_cont : numpy.ndarray ((N-1)*nx,) of int
+        Continuity rows: the (scaled) end state of interval k minus the start of k + 1.
+    ig_x0 : numpy.ndarray (nx,) of int
+        Initial-state rows: x(t0) / x_scale - x0 / x_scale, x0 from P.
+    ig_sig : numpy.ndarray (N*d,) of int
+        Path rows: the signal / sig_scale (plus the slack when elastic) at every collocation
+        point.
+    ig_rate : numpy.ndarray (nc*N,) of int
+        Rate-limit rows, command-major (command i, interval k at i N + k):
+        (c_{k+1} - c_k) / (r_ref h_k) within +-rate / r_ref, c in kPa and r_ref the
+        build-time rate limit (1 if it is not positive).
+    ig_elastic : numpy.ndarray (N*d,) of int or None
+        Rows S - s_q >= 0 (elastic).
+    ig_peak : numpy.ndarray (nc*(N+1),) of int or None
+        Rows P - c >= 0, scaled ("peak" objective).
+    E : casadi.MX or None
+        The exogenous samples (ne, N*d) as an MX expression: of w (``ix_e``) when they are
+        decisions, of P (``ix_p_e``) otherwise.
+    effort_fun : casadi.Function
+        w -> the effort without the smoothness term and not divided by J_ref: the Radau
+        quadrature of the weighted c^2 (kPa^2 s), or of c for "effort-l1" (kPa s).
+    signal_fun : casadi.Function
+        (w, P) -> the path signal (N*d, 1) at the collocation points, unscaled (mmHg).
+    J_ref : float
+        Objective normalisation: c_max^2 (t_end - t0), kPa^2 s (c_max (t_end - t0),
+        kPa s, for "effort-l1").
+    c_max : float
+        Command bound, kPa.
+    sig_scale : float
+        Path-signal scaling, mmHg per unit (``CONSTRAINT_SCALE_MMHG`` = 10).
+    build_s : float
+        Wall time of the build, s.
+    dae : CirculationDAE or None
+        The model (circulation problems; None for a generic stage model, like the next
+        three).
+    profile : GProfile or None
+        G(t) of the default exogenous samples.
+    settings : OCPSettings or None
+        What is optimised.
+    groups : list of list of str or None
+        The bladders of each command.
+    info : dict
+        Caches and extras: ``"structured"`` (what :meth:`derivative_options` needs; absent
+        with multiple shooting), ``"smooth_fun"`` (w -> the smoothness term of the
+        objective), ``"J_ref"`` (circulation problems), the derivative options of each mode
+        used.
     """
 
     stage: StageModel
@@ -228,7 +426,18 @@ class Transcription:
         return int(self.lbg.size)
 
     def commands_kPa(self, w: np.ndarray) -> np.ndarray:
-        """(n_groups, N+1) command values, kPa."""
+        """(n_groups, N+1) command values, kPa.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            A decision vector (n_w entries, any shape), scaled.
+
+        Returns
+        -------
+        numpy.ndarray (n_groups, N+1)
+            ``w[ix_u] * U_SCALE_KPA``: the commands at ``t_grid``, kPa.
+        """
         return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
 
     def derivative_options(self, mode: str = "structured", verbose: bool = False) -> dict:
@@ -238,6 +447,27 @@ class Transcription:
         "structured" (Jacobian and Hessian assembled from per-point SX derivatives, see
         :mod:`antig.ocp.derivatives`); "compiled" (the same, compiled to C with gcc and
         cached on disk). Multiple shooting has only "automatic".
+
+        Parameters
+        ----------
+        mode : {"structured", "compiled", "automatic"}
+            As above.
+        verbose : bool
+            Print the compiler command when "compiled" compiles.
+
+        Returns
+        -------
+        dict
+            nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` (casadi.Function), cached in
+            ``info`` by mode; empty for "automatic" and with multiple shooting.
+
+        Raises
+        ------
+        ValueError
+            For a mode not in ``DERIVATIVE_MODES``, or (structured modes) an objective not
+            quadratic in the decisions.
+        RuntimeError
+            For "compiled" without a C compiler (:func:`antig.ocp.derivatives.compiled`).
         """
         if mode not in DERIVATIVE_MODES:
             raise ValueError(f"unknown derivatives {mode!r}; expected one of {', '.join(DERIVATIVE_MODES)}")
@@ -254,6 +484,20 @@ class Transcription:
         """(lbg, ubg) with the path constraint ``y >= threshold`` where ``active``.
 
         ``threshold`` is a number or one value per collocation point (a local back-off).
+
+        Parameters
+        ----------
+        threshold : float or numpy.ndarray (N*d,)
+            Lower bound of the path signal, mmHg (signal units).
+        active : numpy.ndarray (N*d,) of bool
+            Where the constraint holds (e.g. :meth:`active_mask`); elsewhere its lower
+            bound is -inf.
+
+        Returns
+        -------
+        lbg, ubg : numpy.ndarray (n_g,)
+            Copies of the built bounds with ``lbg[ig_sig]`` = threshold / sig_scale where
+            ``active``. The elastic slacks' bounds (``lbx``/``ubx``) are not changed.
         """
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         lbg[self.ig_sig] = np.where(active, threshold / self.sig_scale, -np.inf)
@@ -261,7 +505,20 @@ class Transcription:
 
     # -- circulation problems ------------------------------------------------------
     def active_mask(self, gz_colloc: np.ndarray | None = None) -> np.ndarray:
-        """Where the path constraint holds (from_s, above_g), at the collocation times."""
+        """Where the path constraint holds (from_s, above_g), at the collocation times.
+
+        Parameters
+        ----------
+        gz_colloc : numpy.ndarray (N*d,), optional
+            G at the collocation times, G (default: the profile's, :meth:`exogenous`);
+            read only when ``settings.above_g`` is set.
+
+        Returns
+        -------
+        numpy.ndarray (N*d,) of bool
+            ``t_colloc >= from_s`` and G > ``above_g`` (each when set); all True without
+            settings (a generic stage model).
+        """
         st = self.settings
         act = np.ones(self.t_colloc.size, dtype=bool)
         if st is None:
@@ -274,7 +531,25 @@ class Transcription:
         return act
 
     def exogenous(self, profile: GProfile, pressure_breathing: bool | None = None) -> np.ndarray:
-        """(n_e, N*d) exogenous samples (G, pbg mmHg) of ``profile`` at the collocation times."""
+        """(2, N*d) exogenous samples (G, pbg mmHg) of ``profile`` at the collocation times.
+
+        Circulation problems only (it needs ``dae``, and ``settings`` for the default of
+        ``pressure_breathing``).
+
+        Parameters
+        ----------
+        profile : GProfile
+            G(t).
+        pressure_breathing : bool, optional
+            Whether the mask pressure follows its G schedule (default
+            ``settings.pressure_breathing``); False: pbg = 0.
+
+        Returns
+        -------
+        numpy.ndarray (2, N*d)
+            Rows gz (G) and pbg (mmHg) at ``t_colloc``, the layout of ``P[ix_p_e]``; with
+            G a decision (ne = 1) both rows are returned too.
+        """
         pbg = self.settings.pressure_breathing if pressure_breathing is None else pressure_breathing
         dae = self.dae
         fu = ca.Function("u_fixed", [dae.t], [input_expressions(dae, profile, "none", pbg)])
@@ -290,6 +565,31 @@ class Transcription:
         initial state) and ``reflex.p_set`` are recomputed with
         :func:`antig.model.steady.rest_state` for the new values (unless ``reflex.p_set``
         itself is given). The myogenic reference pressures stay the nominal model's.
+
+        Parameters
+        ----------
+        params : dict of str to float, optional
+            New model parameter values by name of ``dae.p_names`` (model units).
+        profile : GProfile, optional
+            A new G(t), sampled at ``t_colloc``; ignored when the exogenous inputs are
+            decisions.
+        pressure_breathing : bool, optional
+            A new pressure-breathing switch for the samples (default
+            ``settings.pressure_breathing``); ignored when the exogenous inputs are
+            decisions.
+
+        Returns
+        -------
+        numpy.ndarray (n_P,)
+            ``p_default`` with the model parameters and the initial state (for ``params``)
+            and the exogenous samples (for ``profile`` or ``pressure_breathing``) replaced.
+
+        Raises
+        ------
+        KeyError
+            A name of ``params`` that is not one of ``dae.p_names`` (:func:`variant_dae`).
+        SteadyStateError
+            No resting state for the new values (:func:`antig.model.steady.rest_state`).
         """
         P = self.p_default.copy()
         if params:
@@ -302,7 +602,37 @@ class Transcription:
 
     def initial_guess(self, x_of_t, z_of_t, u_of_t, P: np.ndarray | None = None,
                       threshold: float | None = None, active: np.ndarray | None = None) -> np.ndarray:
-        """Decision vector from trajectories: callables t -> x (nx,), z (nz,), c (n_c,) kPa."""
+        """Decision vector from trajectories: callables t -> x (nx,), z (nz,), c (n_c,) kPa.
+
+        The states are sampled at the state nodes (interval starts and, for collocation,
+        the collocation points), the algebraic variables at the collocation points, the
+        commands at ``t_grid`` (clipped to [0, c_max]), all scaled. Exogenous decisions
+        take the profile's G (when there is a profile); elastic slacks the violation of the
+        path constraint by this guess (the peak slack their maximum); the peak command the
+        largest command.
+
+        Parameters
+        ----------
+        x_of_t : callable
+            t (s) -> states (nx,), unscaled (model units).
+        z_of_t : callable
+            t -> algebraic variables (nz,), unscaled; not called when nz = 0 or with
+            multiple shooting.
+        u_of_t : callable
+            t -> commands (n_c,), kPa.
+        P : numpy.ndarray (n_P,), optional
+            Parameters at which the path signal of the slack guess is evaluated (default
+            ``p_default``).
+        threshold : float, optional
+            Path threshold of the slack guess, mmHg (default ``settings.min_mmHg``).
+        active : numpy.ndarray (N*d,) of bool, optional
+            Where the constraint holds for the slack guess (default :meth:`active_mask`).
+
+        Returns
+        -------
+        numpy.ndarray (n_w,)
+            The scaled decision vector, clipped to [lbx, ubx].
+        """
         P = self.p_default if P is None else P
         w = np.zeros(self.n_w)
         tau = radau_matrices()[0]
@@ -334,10 +664,25 @@ def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE
 
     The myogenic reference pressures (constants of the DAE) stay the nominal model's.
 
+    Parameters
+    ----------
+    dae : CirculationDAE
+        Beat-averaged, with its resting state (``x_rest``, ``z_rest``: Newton's start).
+    params : dict of str to float
+        New values by name of ``dae.p_names`` (model units).
+
+    Returns
+    -------
+    CirculationDAE
+        The copy: new ``p_values`` (``reflex.p_set`` the recomputed set point unless
+        given) and ``x_rest``, ``z_rest`` its resting state.
+
     Raises
     ------
     KeyError
         A name that is not one of ``dae.p_names``.
+    SteadyStateError
+        If no resting state is found for the new values.
     """
     unknown = sorted(set(params) - set(dae.p_names))
     if unknown:
@@ -493,6 +838,18 @@ def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
     """Effort (kPa^2 s) of sampled commands: trapezoid of the bladder mean of u^2.
 
     ``commands_kPa`` is (n_bladders, n_t) (or (n_t,) for one schedule).
+
+    Parameters
+    ----------
+    t : numpy.ndarray (n_t,)
+        Sample times, s.
+    commands_kPa : numpy.ndarray (n_bladders, n_t) or (n_t,)
+        Commands, kPa.
+
+    Returns
+    -------
+    float
+        The trapezoid integral over ``t`` of the mean over bladders of u^2, kPa^2 s.
     """
     c = np.atleast_2d(np.asarray(commands_kPa, dtype=float))
     return float(np.trapezoid(np.mean(c**2, axis=0), t))
@@ -510,6 +867,10 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
 
     ``parallelization`` is the ``Function.map`` mode over the collocation points
     ("serial", "unroll", "thread", "openmp"); a speed hook for the benchmarks.
+
+    The decisions are scaled: states by ``stage.x_scale``, algebraic variables by
+    ``stage.z_scale``, controls by ``U_SCALE_KPA`` (10 per unit), slacks and the path
+    signal by ``CONSTRAINT_SCALE_MMHG`` (10 per unit).
 
     Parameters
     ----------
@@ -533,8 +894,17 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         a tiny effort.
     e_as_decision : bool
         Make the exogenous samples decisions (bounded by ``e_bounds``) instead of parameters.
+    e_bounds : tuple of float
+        (lower, upper) bound of the exogenous decisions (unscaled; G for the circulation
+        problems); used only with ``e_as_decision``.
     threshold : float
         Path-constraint threshold (signal units), where ``active`` (default everywhere).
+    active : numpy.ndarray (N*d,) of bool, optional
+        Where the path constraint holds at the collocation times (default everywhere);
+        elsewhere its lower bound is -inf and, when elastic, the slack is fixed at 0.
+    elastic_effort_weight : float
+        Weight of the normalised effort (effort + smoothness) / J_ref in the elastic
+        objective (after the peak slack and 0.1 of the slacks' mean).
     t_grid : numpy.ndarray, optional
         N + 1 increasing interval boundaries from t0 to t_end (default uniform), e.g. from
         :func:`mesh`.
@@ -545,10 +915,19 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         the NLP function (``casadi.rootfinder``, derivatives by the implicit-function
         theorem); the path constraint holds at that step's stage points (the same points
         as the collocation). Same discrete solution as collocation, a smaller and denser NLP.
+    parallelization : {"serial", "unroll", "thread", "openmp"}
+        ``Function.map`` mode of the point functions and their structured derivatives
+        (collocation only; see above).
 
     Returns
     -------
     Transcription
+        The NLP; ``dae``, ``profile``, ``settings`` and ``groups`` are None.
+
+    Raises
+    ------
+    ValueError
+        If ``t_grid`` does not hold N + 1 strictly increasing times.
     """
     started = time.perf_counter()
     nx, nz, nc, ne, npar = stage.dims
@@ -783,6 +1162,21 @@ def mesh(t0: float, t_end: float, N: int, breakpoints=()) -> np.ndarray:
     one each; largest remainders), uniform within a segment. Breakpoints closer than a
     tenth of the uniform step to another are merged; when there are more segments than
     N / 2, only the first breakpoints (in the given order) are kept.
+
+    Parameters
+    ----------
+    t0, t_end : float
+        Horizon, s.
+    N : int
+        Number of intervals.
+    breakpoints : iterable of float
+        Times to put on the grid, s (e.g. the G profile's knots and ``from_s``); those
+        outside (t0, t_end) are ignored.
+
+    Returns
+    -------
+    numpy.ndarray (N+1,)
+        Increasing boundaries, from t0 to t_end.
     """
     h = (t_end - t0) / N
     pts = [t0, t_end]
@@ -815,6 +1209,30 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
     Controls: one suit command (kPa) per bladder group; exogenous: ``[gz, pbg]`` (G, mmHg),
     or ``[gz]`` with pressure breathing following its G law when G is a decision;
     parameters ``dae.p``; path signal ``dae.outputs[settings.signal]``.
+
+    Parameters
+    ----------
+    dae : CirculationDAE
+        Beat-averaged; its inputs are ``gz``, ``pbg`` and ``suit_cmd_<bladder>``.
+    settings : OCPSettings
+        Read: ``signal`` and, with G a decision, ``pressure_breathing``.
+    groups : list of list of str
+        The bladders driven by each control (every bladder of the DAE in one group).
+    g_as_decision : bool
+        G is a decision (exogenous ``[gz]``) rather than a parameter (``[gz, pbg]``).
+
+    Returns
+    -------
+    StageModel
+        Scaled by ``dae.x_nominal`` and ``dae.z_nominal`` (algebraic residuals by 10); the
+        volume states ``V_*`` bounded below by 1e-3 mL; control weights the groups'
+        shares of the bladders; ``z_guess`` the resting algebraic state (``dae.z_rest``).
+
+    Raises
+    ------
+    ValueError
+        If ``settings.signal`` is not an output of the DAE, or the DAE has an input other
+        than ``gz``, ``pbg`` and the suit commands.
     """
     if settings.signal not in dae.outputs:
         raise ValueError(f"unknown constraint signal {settings.signal!r}")
@@ -868,20 +1286,35 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     profile : GProfile
         G(t): the default of the G samples (or their initial guess with ``g_as_decision``).
     settings : OCPSettings
+        The constraint (signal, threshold in mmHg, from_s, above_g), the objective, the
+        command bounds (kPa, kPa/s), the bladder grouping, the number of intervals and the
+        transcription.
     t0, t_end : float
         Horizon, s.
     elastic : bool
         Add slacks on the path constraint and minimise the peak violation (then its
         integral, then a tiny effort) instead of the objective.
+    elastic_effort_weight : float
+        Weight of that tiny effort (see :func:`collocate`).
     g_as_decision : bool
         G at the collocation points becomes a decision (``tr.ix_e``, symbol ``tr.E``),
         bounded by ``g_bounds``; the hook for maneuver-limit problems.
+    g_bounds : tuple of float
+        (lowest, highest) G of the G decisions, G; used only with ``g_as_decision``.
     parallelization : str
         ``Function.map`` mode over the collocation points, passed to :func:`collocate`.
 
     Returns
     -------
     Transcription
+        With ``dae``, ``profile``, ``settings`` and ``groups`` set; one command per group
+        (``"shared"``: one group of all bladders).
+
+    Raises
+    ------
+    ValueError
+        If the model has no suit bladders or no resting state, or from
+        :func:`circulation_stage` (an unknown signal, a DAE input with no role).
     """
     bladders = list(dae.spec.suit.bladders)
     if not bladders:
@@ -922,7 +1355,14 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
 
 
 def linear_solver() -> str:
-    """The IPOPT linear solver to use: HSL ma57 (then ma27) when its library loads, else MUMPS."""
+    """The IPOPT linear solver to use: HSL ma57 when its library loads, else MUMPS.
+
+    Returns
+    -------
+    str
+        ``"ma57"`` when ``libhsl`` or ``libcoinhsl`` (.so or .dylib) loads, else
+        ``"mumps"``.
+    """
     import ctypes
 
     for lib in ("libhsl.so", "libcoinhsl.so", "libhsl.dylib", "libcoinhsl.dylib"):
@@ -943,6 +1383,37 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
     (``warm_start_init_point``) with small bound pushes: re-solves after a parameter or
     profile change. ``options`` (nlpsol options, e.g. ``{"expand": True}``) override
     the defaults; a speed hook for the benchmarks.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The NLP; its ``settings`` give ``tol`` and ``max_iter`` (1e-8 and 1000 without).
+    verbose : bool
+        IPOPT's log (print level 5) when there is no ``progress`` callback; also prints
+        the compiler command of "compiled" derivatives.
+    warm_start : bool
+        Start from the given primal and dual point (see above).
+    linear : str, optional
+        IPOPT linear solver (default :func:`linear_solver`).
+    progress : casadi.Callback, optional
+        nlpsol ``iteration_callback`` (e.g. :class:`antig.ocp.progress.IterationPrinter`);
+        it replaces IPOPT's log.
+    options : dict, optional
+        nlpsol options overriding the defaults and the derivative options.
+    derivatives : {"structured", "compiled", "automatic"}, optional
+        How IPOPT gets the derivatives (:meth:`Transcription.derivative_options`); default
+        ``tr.settings.derivatives`` ("structured" without settings).
+
+    Returns
+    -------
+    casadi.Function
+        The ``nlpsol`` solver: (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) ->
+        (x, f, g, lam_x, lam_g, lam_p), in the scaled NLP of ``tr``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``derivatives`` mode (:meth:`Transcription.derivative_options`).
     """
     opts = {
         "ipopt.linear_solver": linear or linear_solver(),
