@@ -56,7 +56,7 @@ def test_modules_have_docstrings():
 # PENDING: these modules are being changed on main and their sections are added there;
 # remove a module from this tuple once its public callables are complete (the test then
 # covers it like the others).
-PENDING_MODULES = ("antig.ocp.transcription", "antig.ocp.derivatives", "antig.sensitivity.kkt")
+PENDING_MODULES = ("antig.sensitivity.kkt",)
 
 
 def _section(doc: str, title: str) -> str | None:
