@@ -53,10 +53,9 @@ def test_modules_have_docstrings():
 # or not it is in ``__all__``), checked once, in the module that defines it; private
 # arguments (``_base``) are exempt.
 #
-# PENDING: these modules are being changed on main and their sections are added there;
-# remove a module from this tuple once its public callables are complete (the test then
-# covers it like the others).
-PENDING_MODULES = ("antig.sensitivity.kkt",)
+# PENDING: modules whose sections are not complete yet (none now); add one only while it
+# is being rewritten, and remove it once its public callables are complete.
+PENDING_MODULES: tuple[str, ...] = ()
 
 
 def _section(doc: str, title: str) -> str | None:

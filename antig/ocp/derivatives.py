@@ -292,8 +292,8 @@ class StructuredDerivatives:
         g : casadi.MX
             The constraint expression (n_g,) of (w, P); returned with the Jacobian.
         f : casadi.MX
-            The objective expression of w; its gradient is taken by CasADi, its Hessian is
-            the constant ``Hf`` given to the constructor.
+            The objective expression of w; its Hessian is the constant ``Hf`` given to
+            the constructor.
         point_args : tuple of casadi.MX or casadi.DM
             (V (nv, n_pts), T (1, n_pts), H (1, n_pts), E (ne or 0, n_pts), Pm
             (npar, n_pts)): the inputs of the point functions at every point, columns in
@@ -305,6 +305,10 @@ class StructuredDerivatives:
             patterns of the ones the maps were built from; default ``self.pf``.
         parallelization : str
             ``Function.map`` mode over the points ("serial", "unroll", "thread", "openmp").
+        grad_f : casadi.MX, optional
+            The objective's gradient as an expression of w (default: CasADi's gradient of
+            ``f``; the transcription passes the explicit ``H_f w + q_f`` of its quadratic
+            objective).
 
         Returns
         -------

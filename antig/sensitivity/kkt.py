@@ -94,6 +94,19 @@ class ParametricNLPFunctions:
 def classify_constraints(value, lb, ub, lam, slack_tol, mult_tol) -> dict:
     """Active-set status of every row of ``lb <= value <= ub`` with multipliers ``lam``.
 
+    Parameters
+    ----------
+    value, lb, ub : array_like
+        (n,) constraint (or variable) values and bounds (``lb == ub`` for an equality;
+        -inf / inf where there is no bound), in the NLP's scaled units.
+    lam : array_like
+        (n,) multipliers in CasADi's convention (negative at an active lower bound,
+        positive at an active upper bound).
+    slack_tol : float
+        A bound is "near" when the slack is below ``slack_tol * (1 + |bound|)``.
+    mult_tol : float
+        A multiplier is "clearly non-zero" above this absolute value.
+
     Returns
     -------
     dict
