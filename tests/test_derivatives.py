@@ -139,3 +139,21 @@ def test_problem_file_selects_the_mode():
     assert load_optimization_problem("ror-7g", 5).settings.derivatives == "structured"
     with pytest.raises(ProblemFileError, match="derivatives"):
         load_optimization_problem("ror-7g", 5, overrides={"solver.derivatives": "fast"})
+
+
+def test_structured_equals_automatic_pulsatile():
+    """The pulsatile fidelity (45 states, no algebraic variables) through the same code."""
+    op = load_optimization_problem("ror-5g-pulsatile", 4)
+    assert op.problem.fidelity == "pulsatile"
+    dae = build_dae(op.problem.model, "pulsatile")
+    t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    assert tr.ix_z.shape[2] == 0 and tr.ix_x.shape[2] == len(dae.x_names)
+    _compare(tr)
+
+
+def test_pulsatile_maneuver_is_rejected():
+    from antig.problem import ProblemFileError
+
+    with pytest.raises(ProblemFileError, match="maneuver-limit problems use 'beat-averaged'"):
+        load_optimization_problem("max-plateau", overrides={"fidelity": "pulsatile"})

@@ -443,8 +443,10 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     st.tol = _num(path, "[solver] key 'tol'", sol.get("tol", 1e-6), 1e-14, 1.0)
     st.max_iter = _num(path, "[solver] key 'max_iter'", sol.get("max_iter", 1000), 1, 100000, integer=True)
     fid = sol.get("fidelity", raw.get("fidelity", "beat-averaged"))
-    if fid != "beat-averaged":
-        _fail(path, "[solver] key 'fidelity'", f"{fid!r}: only 'beat-averaged' is implemented for optimisation")
+    if fid not in ("beat-averaged", "pulsatile"):
+        _fail(path, "[solver] key 'fidelity'", f"{fid!r} is not 'beat-averaged' or 'pulsatile'")
+    if fid != "beat-averaged" and maneuver is not None:
+        _fail(path, "[solver] key 'fidelity'", f"{fid!r}: maneuver-limit problems use 'beat-averaged'")
     pbg = suit.get("pressure_breathing", False)
     st.pressure_breathing = bool(pbg) if isinstance(pbg, bool) else pbg
 
@@ -576,7 +578,7 @@ class ProtectionOCP:
         tb = time.perf_counter()
         # dae: a prebuilt beat-averaged DAE of the model (antig.sensitivity passes one whose
         # parameters include the autoregulation references)
-        self.dae = dae if dae is not None else build_dae(prob.model, "beat-averaged", free=tuple(free))
+        self.dae = dae if dae is not None else build_dae(prob.model, prob.fidelity, free=tuple(free))
         self.t0 = float(prob.profile.knots[0][0])
         self.t_end = float(prob.t_end_s)
         self.transcription = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end)
@@ -710,6 +712,10 @@ class ProtectionOCP:
         active = tr.active_mask(P[tr.ix_p_e][0])
         baselines, base_res = self.baselines(dae, profile)
         std = base_res["standard"]
+        if dae.fidelity == "pulsatile":
+            # every simulation starts from the periodic 1-G state its suit-off warm-up
+            # reaches (antig.simulate.simulate): so does the NLP, to match the re-simulation
+            P[tr.ix_p_x0] = std.x[0]
         bl = list(dae.spec.suit.bladders)
 
         def interp(arr):

@@ -153,6 +153,9 @@ def _setup(problem, params, intervals, verbose):
     op = problem if isinstance(problem, OptimizationProblem) else load_optimization_problem(problem, intervals)
     if intervals is not None and op.settings.intervals != intervals:
         op = OptimizationProblem(op.problem, replace(op.settings, intervals=int(intervals)))
+    if op.problem.fidelity != "beat-averaged":
+        raise SensitivityError(f"{op.problem.file}: post-optimal sensitivities are implemented for the "
+                               f"beat-averaged fidelity, not {op.problem.fidelity!r}")
     names, where = sensitivity_parameters(op, params)
     pm = parametric_model(op.problem.model, names, where)
     op = OptimizationProblem(op.problem, replace(op.settings, tol=min(op.settings.tol, SENSITIVITY_TOL)))
@@ -208,7 +211,7 @@ def optimal_sensitivity(problem, params=None, intervals: int | None = None, verb
     Raises
     ------
     SensitivityError
-        Unknown parameter names, or no optimum to differentiate.
+        Unknown parameter names, a pulsatile problem, or no optimum to differentiate.
     """
     op, pm, ocp = _setup(problem, params, intervals, verbose)
     st, prob = op.settings, op.problem
