@@ -11,6 +11,7 @@ exercises every nonlinear term.
 """
 
 import shutil
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -22,6 +23,7 @@ from antig.ocp.solve import load_optimization_problem
 from antig.ocp.transcription import build_transcription, make_solver
 
 REL_TOL = 1e-10
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -143,7 +145,7 @@ def test_problem_file_selects_the_mode():
 
 def test_structured_equals_automatic_pulsatile():
     """The pulsatile fidelity (45 states, no algebraic variables) through the same code."""
-    op = load_optimization_problem("ror-5g-pulsatile", 4)
+    op = load_optimization_problem(ROOT / "benchmarks" / "problems" / "ror-5g-pulsatile.toml", 4)
     assert op.problem.fidelity == "pulsatile"
     dae = build_dae(op.problem.model, "pulsatile")
     t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
