@@ -229,9 +229,17 @@ def run_sensitivity(a, section):
 
 
 def run_pulsatile(a, section):
-    section["pulsatile"] = {"status": "missing",
-                            "reason": "antig solve refuses fidelity 'pulsatile' ([solver] fidelity: only "
-                                      "'beat-averaged' is implemented for optimisation); no pulsatile problem"}
+    """The 30-s pulsatile case (benchmarks/problems/ror-5g-pulsatile.toml, 1500 intervals of
+    0.02 s), one cold solve capped at 200 IPOPT iterations: NLP size, build, time per
+    iteration, status."""
+    path = Path(__file__).resolve().parent / "problems" / "ror-5g-pulsatile.toml"
+    n = 8 if a.quick else 1500
+    log(f"[solve] pulsatile: {path.name}, {n} intervals ...")
+    w = _worker(["--problem", str(path), "--intervals", str(n), "--method", "pulsatile",
+                 "--max-iter", "5" if a.quick else "200"], a.timeout)
+    section["pulsatile"] = w
+    log(f"[solve]   pulsatile: {w.get('n_variables')} variables, build {fmt_s(w.get('build_s'))}, "
+        f"{w.get('iterations')} it in {fmt_s(w.get('solve_s'))}, {w.get('return_status')}")
 
 
 def targets(section) -> dict:

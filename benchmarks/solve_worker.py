@@ -197,11 +197,35 @@ def run_scipy(a) -> dict:
     return out
 
 
+def run_pulsatile(a) -> dict:
+    """One cold solve of the pulsatile case through ``ProtectionOCP`` (which starts the NLP
+    from the simulations' warmed-up state), IPOPT capped at ``--max-iter`` iterations."""
+    from antig.ocp.solve import OptimizationProblem, ProtectionOCP
+    from dataclasses import replace
+
+    op = load_optimization_problem(a.problem, a.intervals)
+    op = OptimizationProblem(op.problem, replace(op.settings, max_iter=a.max_iter))
+    c0, t0 = time.process_time(), time.perf_counter()
+    ocp = ProtectionOCP(op)
+    build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    c1 = time.process_time()
+    res = ocp.solve(backoff=False)
+    s = res.solver
+    return {"method": "pulsatile", "problem": str(a.problem), "intervals": a.intervals, "max_iter": a.max_iter,
+            "build_s": build_s, "build_cpu_s": build_cpu_s, "solve_s": s["solve_time_s"],
+            "call_cpu_s": time.process_time() - c1, "iterations": s["iterations"],
+            "return_status": s["return_status"], "status": res.status, "n_variables": s["n_variables"],
+            "n_constraints": s["n_constraints"], "resim_min_margin_mmHg": res.min_margin_mmHg,
+            "seconds_per_iteration": s["solve_time_s"] / max(s["iterations"], 1)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.solve_worker")
     ap.add_argument("--problem", default="ror-7g")
     ap.add_argument("--intervals", type=int, default=300)
-    ap.add_argument("--method", choices=["antig", "opti", "scipy", "resolve", "sensitivity"], default="antig")
+    ap.add_argument("--method", choices=["antig", "opti", "scipy", "resolve", "sensitivity", "pulsatile"],
+                    default="antig")
+    ap.add_argument("--max-iter", type=int, default=200, help="pulsatile: IPOPT iteration cap")
     ap.add_argument("--variant", choices=list(VARIANTS), default="default")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--budget", type=float, default=1e9, help="stop repeating after this many s")
@@ -212,7 +236,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
     run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
-           "sensitivity": run_sensitivity}[a.method]
+           "sensitivity": run_sensitivity, "pulsatile": run_pulsatile}[a.method]
     out = run(a)
     out["peak_rss_mb"] = peak_rss_mb()
     a.out.write_text(json.dumps(out, indent=1))
