@@ -282,11 +282,13 @@ def test_delay_s_reaches_the_model(tmp_path):
 
 # --- shipped problems (slow: each is a full solve) --------------------------------------
 
-#: not yet run to completion on this 2-core machine: the three-bladder GOR-9G solve ran
-#: > 60 min wall (4.6 CPU-min, possibly in IPOPT's restoration) without finishing; it is
-#: reported as not run (xfail, run=False) rather than left to exceed CI's budget (issue 4)
-_NOT_YET_RUN = pytest.mark.xfail(run=False, reason="not yet run to completion on 2 cores (> 60 min wall): "
-                                 "the three-bladder GOR-9G solve (issue 4, open)")
+#: the three-bladder GOR-9G problem (aortic arch >= 70 mmHg at 9 G, near the circulation's
+#: collapse) does not converge yet: at 100 intervals IPOPT's constraint violation still
+#: oscillated around 1e-2 after 400 iterations (~10 min; effort 45 900 kPa^2 s against the
+#: standard valve's 207 300), at 20 intervals it stopped on NaN wall-law evaluations. Not run
+#: (it would spend CI's budget to fail), reported as open (issue 4).
+_NOT_YET_RUN = pytest.mark.xfail(run=False, reason="does not converge yet (IPOPT oscillates at 1e-2 violation after "
+                                 "400 iterations): the three-bladder GOR-9G solve (issue 4, open)")
 SHIPPED = ["ror-7g", "sacm", "air-combat-50s", pytest.param("gor-9g-bladders", marks=_NOT_YET_RUN)]
 
 

@@ -71,16 +71,27 @@ def test_ror_7g_fixed_schedule_margin_matches_resimulation(ror):
 
 @pytest.fixture(scope="module")
 def three():
-    sens = optimal_sensitivity("gor-9g-bladders", params="walls.veins.A,walls.arteries.B", intervals=20,
+    """The three-bladder problem: ror-7g with abdomen, thigh and calf scheduled separately
+    (the shipped gor-9g-bladders, at 9 G near the circulation's collapse, does not solve on
+    a 20-interval grid: IPOPT meets NaN wall-law evaluations and stops)."""
+    from antig.ocp.solve import load_optimization_problem
+
+    op = load_optimization_problem("ror-7g", 20, overrides={"suit.bladders": "separate"})
+    sens = optimal_sensitivity(op, params="walls.veins.A,walls.arteries.B", intervals=20,
                                fixed_schedule_margin=False)
     return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
 
 
-@pytest.mark.xfail(run=False, reason="not yet run to completion on 2 cores (> 40 min under load): the "
-                   "three-bladder post-optimal check (issue 5, open)")
+@pytest.mark.xfail(strict=True, reason="open (issue 5): on the three-bladder ror-7g (20 intervals) dJ*/dp agrees "
+                   "with the re-solves to 7e-5 (chain rule) and 3e-7 (envelope), LICQ and SOSC hold, no weakly "
+                   "active constraint, but du*/dp differs from the finite differences of the re-solves by 14 % "
+                   "(veins A) and 13 % (arteries B) of its peak: not yet resolved whether the KKT derivative or "
+                   "the re-solves (a flat trade-off between bladders) are off")
 def test_three_bladders_post_optimal_matches_resolves(three):
     sens, check = three
     assert set(sens.du) == {"abdomen", "thigh", "calf"}
+    # the bladders are scheduled separately: their schedules (and derivatives) differ
+    assert np.abs(sens.commands_kPa["abdomen"] - sens.commands_kPa["calf"]).max() > 1.0
     _check_agreement(sens, check)
 
 
