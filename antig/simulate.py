@@ -25,7 +25,13 @@ from .model import suit as suit_laws
 from .model.dae import CirculationDAE
 from .profiles import GProfile
 
+#: pulsatile runs first beat this long (s) at 1 G, without suit, from the mid-diastolic
+#: image of the resting state: the beats settle to their periodic state
+PULSATILE_WARMUP_S = 10.0
+
 __all__ = [
+    "PULSATILE_WARMUP_S",
+    "integrator",
     "SuitSchedule",
     "SimulationResult",
     "simulate",
@@ -420,7 +426,7 @@ def simulate(
         Parameter values (default: the nominal ones).
     warmup_s : float, optional
         Pulsatile runs first beat this long at 1 G to reach their periodic state
-        (default 10 s); ignored for the beat-averaged fidelity.
+        (default :data:`PULSATILE_WARMUP_S`); ignored for the beat-averaged fidelity.
 
     Returns
     -------
@@ -445,7 +451,7 @@ def simulate(
     z_start = dae.z_rest
     started = time.perf_counter()
     if dae.fidelity == "pulsatile":
-        warm = 10.0 if warmup_s is None else float(warmup_s)
+        warm = PULSATILE_WARMUP_S if warmup_s is None else float(warmup_s)
         if warm > 0:
             from .profiles import plateau
 
@@ -482,7 +488,30 @@ def simulate(
     return SimulationResult(grid, outputs, unit_map, X, Z, dae, info)
 
 
-def _integrate(dae, profile, suit, pbg, grid, x0, z0, p_val, rtol, atol):
+def integrator(dae, profile, suit, pbg, grid, rtol: float, atol: float) -> ca.Function:
+    """The SUNDIALS integrator of a run: IDAS for the beat-averaged DAE, CVODES for the
+    pulsatile ODE (steps of at most 10 ms, so that no beat is stepped over).
+
+    Parameters
+    ----------
+    dae : CirculationDAE
+    profile : GProfile
+        G(t).
+    suit : {"none", "standard"} or SuitSchedule
+        Bladder commands.
+    pbg : bool
+        Pressure breathing on or off.
+    grid : array_like
+        Output times, s (the first is the start).
+    rtol, atol : float
+        Integrator tolerances.
+
+    Returns
+    -------
+    casadi.Function
+        ``casadi.integrator`` (x0, p[, z0]) -> (xf, zf) on ``grid``; differentiable
+        (forward sensitivities) by CasADi.
+    """
     u = input_expressions(dae, profile, suit, pbg)
     ode = ca.substitute(dae.ode, dae.u, u)
     problem = {"t": dae.t, "x": dae.x, "p": dae.p, "ode": ode}
@@ -504,10 +533,15 @@ def _integrate(dae, profile, suit, pbg, grid, x0, z0, p_val, rtol, atol):
         if opts["max_step_size"] == 0.0:
             del opts["max_step_size"]
     try:
-        F = ca.integrator("sim", solver, problem, float(grid[0]), grid, opts)
+        return ca.integrator("sim", solver, problem, float(grid[0]), grid, opts)
     except RuntimeError:
         opts.pop("scale_abstol", None)
-        F = ca.integrator("sim", solver, problem, float(grid[0]), grid, opts)
+        return ca.integrator("sim", solver, problem, float(grid[0]), grid, opts)
+
+
+def _integrate(dae, profile, suit, pbg, grid, x0, z0, p_val, rtol, atol):
+    F = integrator(dae, profile, suit, pbg, grid, rtol, atol)
+    has_z = dae.z.numel() > 0
     args = {"x0": x0, "p": p_val}
     if has_z:
         args["z0"] = z0

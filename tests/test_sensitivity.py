@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
 import pytest
 
 from antig.cli import main
@@ -163,10 +165,63 @@ def test_large_problem_checks_agree_with_dense(toy, monkeypatch):
     monkeypatch.setattr(kkt_mod, "DENSE_LIMIT", 0)
     _, s = toy(0.5)
     d = s.diagnostics
-    assert d["method"].startswith("Lanczos")
+    assert "Lanczos" in d["method"]
     assert d["licq"] and d["sosc"]
+    assert d["sosc_inertia"]["ok"]
     assert d["reduced_hessian_min_eig"] == pytest.approx(2.0, rel=1e-5)
     assert d["licq_sigma_min"] == pytest.approx(np.sqrt(2.0), rel=1e-5)  # A = (1, 1) on the free vars
+
+
+def test_large_problem_checks_flag_dependent_constraints(monkeypatch):
+    """The large-problem LICQ check (refined augmented solves) catches duplicated constraints."""
+    monkeypatch.setattr(kkt_mod, "DENSE_LIMIT", 0)
+    w, p = ca.SX.sym("w", 2), ca.SX.sym("p")
+    nlp = {"x": w, "p": p, "f": (w[0] - p) ** 2 + (w[1] - p) ** 2, "g": ca.vertcat(w[0] + w[1], 2 * w[0] + 2 * w[1])}
+    wv, lam = np.array([0.5, 0.5]), np.array([0.5, 0.25])  # stationary at p = 1 (one of many multipliers)
+    s = nlp_sensitivity(nlp, wv, lam, [0.0, 0.0], [1.0], [-np.inf] * 2, [np.inf] * 2, [-np.inf] * 2, [1, 2])
+    assert s.diagnostics["licq"] is False
+    assert not s.valid[0] and np.isnan(s.dw).all()
+    assert any("LICQ" in r for r in s.reasons[0])
+
+
+def test_large_problem_checks_flag_negative_curvature(monkeypatch):
+    """The large-problem SOSC check (inertia of the regularised LDL') catches a saddle."""
+    monkeypatch.setattr(kkt_mod, "DENSE_LIMIT", 0)
+    w, p = ca.SX.sym("w", 2), ca.SX.sym("p")
+    nlp = {"x": w, "p": p, "f": -((w[0] - w[1]) ** 2) / 4 + p * (w[0] - w[1]), "g": w[0] + w[1]}
+    s = nlp_sensitivity(nlp, np.array([1.0, -1.0]), [0.0], [0.0, 0.0], [1.0], [-np.inf] * 2, [np.inf] * 2,
+                        [0.0], [0.0])
+    d = s.diagnostics
+    assert d["sosc"] is False and not d["sosc_inertia"]["ok"]
+    assert d["reduced_hessian_most_negative_eig"] == pytest.approx(-1.0, rel=1e-6)
+    assert not s.valid[0]
+
+
+@pytest.mark.parametrize("shift, minimum", [(3.0, True), (-0.5, False)])
+def test_regularised_kkt_solves_indefinite_saddle_systems(shift, minimum):
+    """RegularisedKKT against a dense solve, and its inertia against dense eigenvalues.
+
+    Random sparse H = M + M' + shift I - 5 A'A: indefinite (the -5 A'A part), and on
+    null(A) positive definite for shift = 3 (a strict minimum: inertia (n, m)) but not for
+    shift = -0.5. Refined solves must reach 1e-12 relative in both cases.
+    """
+    rng = np.random.default_rng(3)
+    n, m = 60, 20
+    A = sp.random(m, n, density=0.15, random_state=rng) + sp.eye(m, n)
+    M = sp.random(n, n, density=0.05, random_state=rng)
+    H = (M + M.T) + shift * sp.eye(n) - 5.0 * (A.T @ A)
+    Z = scipy.linalg.null_space(A.toarray())
+    assert (np.linalg.eigvalsh(Z.T @ H.toarray() @ Z).min() > 0) == minimum
+    assert np.linalg.eigvalsh(H.toarray()).min() < 0
+    K = np.block([[H.toarray(), A.toarray().T], [A.toarray(), np.zeros((m, m))]])
+    ev = np.linalg.eigvalsh(K)
+    b = rng.standard_normal((n + m, 3))
+    R = kkt_mod.RegularisedKKT(H, A)
+    x, x_ref = R.solve(b), np.linalg.solve(K, b)
+    assert np.abs(x - x_ref).max() < 1e-10 * np.abs(x_ref).max()
+    assert max(R.residuals) < 1e-12
+    assert R.inertia == (int(np.sum(ev > 0)), int(np.sum(ev < 0)))
+    assert R.inertia_ok == minimum
 
 
 # --- rest state and simulation -----------------------------------------------------------
@@ -214,6 +269,56 @@ def sim_sens(pm):
         fds.append((h, simulation_sensitivity(pm, prof, "standard", theta=tp, **kw),
                     simulation_sensitivity(pm, prof, "standard", theta=tm, **kw)))
     return nominal, fds
+
+
+def test_pulsatile_initial_state_derivative_matches_newton_resolves(spec):
+    """The pulsatile start (mid-diastolic image of the rest state) moves with theta as the
+    IFT says: central differences of Newton re-solves, step and tolerance as above."""
+    pp = parametric_model(spec, ["walls.arteries.A", "walls.veins.B"], fidelity="pulsatile")
+    assert pp.dae.fidelity == "pulsatile" and pp.dz0_dtheta.shape == (0, 2)
+    assert pp.dx0_dtheta.shape == (len(pp.dae.x_names), 2)
+    for j in range(2):
+        h = 1e-4 * abs(pp.theta[j])
+        tp, tm = pp.theta.copy(), pp.theta.copy()
+        tp[j] += h
+        tm[j] -= h
+        fd = (pp.at(tp)[1] - pp.at(tm)[1]) / (2 * h)
+        assert np.abs(fd - pp.dx0_dtheta[:, j]).max() < 1e-4 * np.abs(fd).max() + 1e-6, pp.names[j]
+    with pytest.raises(ValueError, match="fidelity"):
+        parametric_model(spec, "walls.veins.B", fidelity="beat-by-beat")
+
+
+@pytest.mark.slow
+def test_pulsatile_output_sensitivities_match_resimulations(spec):
+    """Pulsatile d p_eye(t) / d theta (CVODES forward sensitivities through the 1-G
+    warm-up and a 4-G onset) against central differences of simulate() re-runs.
+
+    Step 1e-3 relative with re-simulations at tolerance 1e-12: at 1e-10 the beat-to-beat
+    integration noise (~1e-10 of 100 mmHg, amplified by the valve events over 7 s of
+    beats) over a 1e-4 step gave 5e-3 of the peak derivative, at 1e-12 it is ~1e-5
+    (measured 8e-6 for arterial A); the O(h^2) truncation of a 1e-3 step is ~1e-6. The
+    sensitivities themselves run at 1e-10. 1e-3 agreement asked, on every 5-ms sample.
+    """
+    from antig.simulate import simulate
+
+    pp = parametric_model(spec, ["walls.arteries.A", "walls.veins.B"], fidelity="pulsatile")
+    prof = rapid_onset(4.0, rate_g_per_s=2.0, hold_s=2.0)
+    run = dict(t_end=5.0, dt=0.005, warmup_s=2.0)
+    S = simulation_sensitivity(pp, prof, "standard", outputs=("p_eye",), rtol=1e-10, atol=1e-10, **run)
+    for j in range(2):
+        h = 1e-3 * abs(pp.theta[j])
+        ys = []
+        for sign in (1, -1):
+            th = pp.theta.copy()
+            th[j] += sign * h
+            pv, x0, _ = pp.at(th)
+            r = simulate(pp.dae, prof, suit="standard", p=pv, x0=x0, rtol=1e-12, atol=1e-12, **run)
+            ys.append(np.asarray(r["p_eye"]))
+        fd = (ys[0] - ys[1]) / (2 * h)
+        ad = S.d_outputs["p_eye"][:, j]
+        assert ad.shape == fd.shape == S.t.shape
+        assert np.abs(fd - ad).max() < 1e-3 * np.abs(fd).max(), pp.names[j]
+        assert np.abs(fd).max() > 1e-2  # both constants move eye-level pressure
 
 
 def test_one_output_sensitivity_matches_resimulations(spec):

@@ -79,14 +79,15 @@ def three():
     op = load_optimization_problem("ror-7g", 20, overrides={"suit.bladders": "separate"})
     sens = optimal_sensitivity(op, params="walls.veins.A,walls.arteries.B", intervals=20,
                                fixed_schedule_margin=False)
-    return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
+    # step 1e-3, not 3e-4: two calf commands sit on their lower bound 0, where an
+    # interior-point solution stays s ~ mu / lam off it (1e-6 .. 1e-4 scaled) and every
+    # re-solve ends at its own mu: they move by ~1e-5 kPa between re-solves, which a 3e-4
+    # step turns into 1.8e-3 of the peak du (noise, the sign flips with the step), a 1e-3
+    # step into 2e-4. The active set holds over 2.8e-2 (veins A) and 35 (arteries B) of the
+    # parameter, so the O(h^2) truncation of a 1e-3 step stays ~1e-6.
+    return sens, check_by_resolves(sens, rel_step=1e-3, band=None)
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 5): on the three-bladder ror-7g (20 intervals) dJ*/dp agrees "
-                   "with the re-solves to 7e-5 (chain rule) and 3e-7 (envelope), LICQ and SOSC hold, no weakly "
-                   "active constraint, but du*/dp differs from the finite differences of the re-solves by 14 % "
-                   "(veins A) and 13 % (arteries B) of its peak: not yet resolved whether the KKT derivative or "
-                   "the re-solves (a flat trade-off between bladders) are off")
 def test_three_bladders_post_optimal_matches_resolves(three):
     sens, check = three
     assert set(sens.du) == {"abdomen", "thigh", "calf"}

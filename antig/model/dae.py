@@ -45,7 +45,7 @@ from . import heart, reflex, suit as suit_laws
 from .spec import EFFECTORS, ModelSpec
 from .steady import rest_state
 
-__all__ = ["CirculationDAE", "build_dae", "FIDELITIES", "free_parameter_names"]
+__all__ = ["CirculationDAE", "build_dae", "FIDELITIES", "free_parameter_names", "pulsatile_start"]
 
 FIDELITIES = ("beat-averaged", "pulsatile")
 
@@ -323,19 +323,44 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     if fidelity == "beat-averaged":
         dae.x_rest, dae.z_rest = x0, z0
     else:
-        # start in mid-diastole with the ventricle full; the beat-averaged model holds
-        # the mean ventricular volume (V_ed + V_es)/2, so the pulmonary compartment gives
-        # up the difference to keep the blood volume
-        V_ed, V_es = z0
-        xr = np.zeros(len(dae.x_names))
-        for k, n in enumerate(dae.x_names):
-            if n in base.x_names:
-                xr[k] = x0[base.index("x", n)]
-        xr[dae.index("x", "V_lv")] = V_ed
-        xr[dae.index("x", "phase")] = 0.5
-        xr[dae.index("x", f"V_{spec.left_heart.source}")] -= (V_ed - V_es) / 2
-        dae.x_rest, dae.z_rest = xr, np.zeros(0)
+        dae.x_rest, dae.z_rest = pulsatile_start(spec, dae, base, x0, z0), np.zeros(0)
     return dae
+
+
+def pulsatile_start(spec: ModelSpec, dae: CirculationDAE, base: CirculationDAE, x0, z0) -> np.ndarray:
+    """The pulsatile model's initial state from the beat-averaged resting state.
+
+    It starts in mid-diastole with the ventricle full: the beat-averaged model holds the
+    mean ventricular volume (V_ed + V_es) / 2, so the compartment filling the left heart
+    gives up the difference to keep the blood volume. The map is affine in (x0, z0)
+    (post-optimal and simulation sensitivities differentiate it by differences).
+
+    Parameters
+    ----------
+    spec : ModelSpec
+        The model.
+    dae : CirculationDAE
+        The pulsatile DAE (its state names).
+    base : CirculationDAE
+        The beat-averaged DAE that (x0, z0) belong to.
+    x0, z0 : array_like
+        Beat-averaged resting state (mL, ...) and its algebraic part (V_ed, V_es, mL).
+
+    Returns
+    -------
+    numpy.ndarray
+        The pulsatile initial state, shape ``(len(dae.x_names),)``, model units.
+    """
+    x0, z0 = np.asarray(x0, dtype=float), np.asarray(z0, dtype=float)
+    V_ed, V_es = z0[base.index("z", "V_ed")], z0[base.index("z", "V_es")]
+    xr = np.zeros(len(dae.x_names))
+    for k, n in enumerate(dae.x_names):
+        if n in base.x_names:
+            xr[k] = x0[base.index("x", n)]
+    xr[dae.index("x", "V_lv")] = V_ed
+    xr[dae.index("x", "phase")] = 0.5
+    xr[dae.index("x", f"V_{spec.left_heart.source}")] -= (V_ed - V_es) / 2
+    return xr
 
 
 def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_ref: dict | None):

@@ -18,9 +18,9 @@ Transcription:
   ``from_s``); Radau IIA collocation of
   degree 3 on every interval: x at the interval start and at the 3 collocation points,
   z at the collocation points only; ODE and algebraic equations at the collocation
-  points; continuity joins the end of an interval (its last Radau point, tau = 1) to the
-  start of the next. The interval ends are therefore collocation points: the path
-  constraint holds at every interval boundary after t0 as well;
+  points; the end of an interval (its last Radau point, tau = 1) IS the start of the
+  next (shared variables, no continuity rows). The interval ends are therefore
+  collocation points: the path constraint holds at every interval boundary after t0 as well;
 * the initial state x(t0) is an NLP PARAMETER (the 1-G resting state depends on the wall
   constants: :meth:`Transcription.parameter_vector` recomputes it with
   :func:`antig.model.steady.rest_state`), imposed by an equality constraint;
@@ -300,7 +300,9 @@ class Transcription:
         ``"effort"``, ``"effort-l1"`` or ``"peak"``.
     ix_x : numpy.ndarray (N, d+1, nx) of int
         Scaled states (x / x_scale) in w at the start and the d collocation points of every
-        interval; (N, 1, nx), the interval starts only, with multiple shooting.
+        interval; ``ix_x[k + 1, 0]`` IS ``ix_x[k, d]`` (the same variables: Radau's last
+        point is the interval end); (N, 1, nx), the interval starts only, with multiple
+        shooting.
     ix_z : numpy.ndarray (N, d, nz) of int
         Scaled algebraic variables (z / z_scale) at the collocation points; (N, 0, nz) with
         multiple shooting.
@@ -321,7 +323,8 @@ class Transcription:
         alg / alg_scale: point q owns rows q (nx + nz) + (0 .. nx + nz - 1), its nx
         dynamics then its nz algebraic rows; empty with multiple shooting.
     ig_cont : numpy.ndarray ((N-1)*nx,) of int
-        Continuity rows: the (scaled) end state of interval k minus the start of k + 1.
+        Continuity rows (multiple shooting): the (scaled) end state of interval k minus the
+        start of k + 1; empty with collocation (the states are shared).
     ig_x0 : numpy.ndarray (nx,) of int
         Initial-state rows: x(t0) / x_scale - x0 / x_scale, x0 from P.
     ig_sig : numpy.ndarray (N*d,) of int
@@ -1005,7 +1008,14 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     ix_z = np.zeros((N, 0 if shooting else d, nz), dtype=int)
     for k in range(N):
         for j in range(n_node):
-            ix_x[k, j] = take(nx)
+            if k > 0 and j == 0 and not shooting:
+                # Radau's last point is the interval end (tau = 1): the next interval starts
+                # on the SAME variables. No continuity rows: the KKT blocks per interval are
+                # a quarter smaller and IPOPT's factorisations ~2x cheaper than with a copy
+                # joined by equality constraints.
+                ix_x[k, 0] = ix_x[k - 1, d]
+            else:
+                ix_x[k, j] = take(nx)
         for j in range(ix_z.shape[1]):
             ix_z[k, j] = take(nz)
     ix_u = take(nc * (N + 1)).reshape(nc, N + 1)
@@ -1119,17 +1129,14 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         for r in range(d + 1):
             rows = (q[:, None] * (nx + nz) + np.arange(nx)).ravel()
             lin.add_w(rows, ix_x[kq, r].ravel(), np.repeat(-C[r, jq], nx))
-    # continuity: the end state of interval k (collocation: sum_r D[r] X_r) = start of k + 1
-    if N > 1:
+    # continuity (multiple shooting): the end state of interval k = start of k + 1;
+    # collocation shares the variables instead (above)
+    if N > 1 and shooting:
         k = np.repeat(np.arange(N - 1), nx)
         i = np.tile(np.arange(nx), N - 1)
         off = lin.block("cont", (N - 1) * nx, 0.0, 0.0)
         rows = off + k * nx + i
         lin.add_w(rows, ix_x[k + 1, 0, i], -1.0)
-        if not shooting:
-            for r in range(d + 1):
-                if D[r] != 0.0:
-                    lin.add_w(rows, ix_x[k, r, i], D[r])
     else:
         lin.block("cont", 0, 0.0, 0.0)
     off = lin.block("x0", nx, 0.0, 0.0)

@@ -17,12 +17,13 @@ negative at an active lower bound, positive at an active upper bound). Given a s
        [ A     0  ] [dnu ]  =  [ -(g_p d)_a - A_B dw_B + db_a      ]
 
    for every parameter direction d (dw_B is the motion of the active bounds), factorised
-   ONCE (scipy SuperLU) and solved for all directions;
+   ONCE and solved for all directions (:class:`RegularisedKKT`: a sparse LDL' of the
+   regularised, quasi-definite matrix, then iterative refinement on the exact one);
 3. checks linear independence of the active constraint gradients (LICQ: the smallest
    singular value of A relative to the largest) and second-order sufficiency (the
    reduced Hessian Z' H Z on the null space of A is positive definite; its extreme
-   eigenvalues are reported), densely for small problems and by Lanczos iterations on
-   the factorised systems for large ones;
+   eigenvalues are reported), densely for small problems and, for large ones, from the
+   inertia of the factorisation and by Lanczos iterations on the factorised systems;
 4. returns dw/dp, the multiplier derivatives, dJ/dp by the chain rule (f_w dw + f_p d)
    and, as a cross-check, by the envelope theorem (dL/dp at the solution, which needs
    only the multipliers), and per direction the step over which the active set is
@@ -38,14 +39,22 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import qdldl
 import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["KKTSensitivity", "ParametricNLPFunctions", "nlp_sensitivity", "classify_constraints"]
+__all__ = ["KKTSensitivity", "ParametricNLPFunctions", "RegularisedKKT", "nlp_sensitivity",
+           "classify_constraints"]
 
 #: problems with fewer free variables than this get dense LICQ / SOSC checks (exact SVD)
 DENSE_LIMIT = 1500
+#: a refined solve (with the KKT matrix, or with the augmented matrix of the active
+#: constraints for LICQ) whose normwise backward error stalls above this means a singular
+#: matrix and a right-hand side outside its range: a backward-stable solve reaches ~1e-16
+#: (ror-7g: 1e-17 .. 1e-15), an inconsistent one ~ delta_c / ||K|| (the dependent-
+#: constraint test: 1e-9)
+BACKWARD_ERROR_TOL = 1e-12
 
 
 def _csc(dm) -> sp.csc_matrix:
@@ -103,7 +112,8 @@ def classify_constraints(value, lb, ub, lam, slack_tol, mult_tol) -> dict:
         (n,) multipliers in CasADi's convention (negative at an active lower bound,
         positive at an active upper bound).
     slack_tol : float
-        A bound is "near" when the slack is below ``slack_tol * (1 + |bound|)``.
+        A bound is "near" when the slack is below ``slack_tol * (1 + |bound|)``, or when
+        the slack is below the multiplier's magnitude (the multiplier dominates).
     mult_tol : float
         A multiplier is "clearly non-zero" above this absolute value.
 
@@ -126,11 +136,17 @@ def classify_constraints(value, lb, ub, lam, slack_tol, mult_tol) -> dict:
     near_lo = np.isfinite(lb) & (s_lo <= slack_tol * scale_lo)
     near_up = np.isfinite(ub) & (s_up <= slack_tol * scale_up)
     big = np.abs(lam) > mult_tol
-    status[near_lo & (lam < 0) & big] = "lower"
-    status[near_up & (lam > 0) & big] = "upper"
+    # an interior-point solution holds s * |lam| ~ mu on every bound: a clear multiplier
+    # that dominates its slack marks the bound active even when the slack exceeds
+    # slack_tol (three-bladder ror-7g: a command at 1.0e-6 above 0 with lam = -9.5e-6,
+    # held at 0 by every re-solve)
+    on_lo = near_lo | (np.isfinite(lb) & (s_lo < np.abs(lam)))
+    on_up = near_up | (np.isfinite(ub) & (s_up < np.abs(lam)))
+    status[on_lo & (lam < 0) & big] = "lower"
+    status[on_up & (lam > 0) & big] = "upper"
     status[near_lo & ~big] = "weak-lower"
     status[near_up & ~big & ~near_lo] = "weak-upper"
-    status[big & ~(near_lo & (lam < 0)) & ~(near_up & (lam > 0))] = "complementarity"
+    status[big & ~(on_lo & (lam < 0)) & ~(on_up & (lam > 0))] = "complementarity"
     status[eq] = "equality"
     slack = np.minimum(np.where(np.isfinite(s_lo), s_lo, np.inf), np.where(np.isfinite(s_up), s_up, np.inf))
     return {"status": status, "slack": slack}
@@ -172,6 +188,144 @@ class KKTSensitivity:
     diagnostics: dict = field(default_factory=dict)
 
 
+class RegularisedKKT:
+    """Solves with the KKT matrix K = [[H, A'], [A, 0]] of an active set.
+
+    The collocation KKT matrices are nearly singular (degenerate path constraints: the
+    smallest singular value of A is ~1e-10 of the largest on ror-7g) and indefinite, and
+    general sparse LU (SuperLU) fills them in badly: 28 million factor entries and 13 s
+    at 100 intervals, with residuals of 1e3 on generic right-hand sides. Instead, as
+    IPOPT does, K is regularised to the quasi-definite
+
+        K_d = [[H + delta_w I, A'], [A, -delta_c I]]
+
+    which has an LDL' factorisation in ANY symmetric ordering (qdldl, approximate minimum
+    degree: 2 million entries, 0.4 s), and each solve is refined against the exact K
+    (x <- x + K_d^-1 (b - K x)) until the residual stops falling. delta_c is fixed
+    (:data:`DELTA_C`); delta_w starts at :data:`DELTA_W_MIN` and grows tenfold until the
+    factorisation succeeds with the inertia of a strict local minimum (n positive and m
+    negative pivots): that inertia at a small delta_w IS the second-order check (the
+    reduced Hessian has no eigenvalue below about -delta_w).
+
+    Parameters
+    ----------
+    H : scipy.sparse matrix
+        (n, n) Hessian of the Lagrangian on the free variables (symmetric).
+    A : scipy.sparse matrix
+        (m, n) active constraint Jacobian.
+
+    Attributes
+    ----------
+    delta_w, delta_c : float
+        The regularisation the factorisation used.
+    inertia : tuple of int
+        (positive, negative) pivots of K_d.
+    inertia_ok : bool
+        ``inertia == (n, m)`` (at delta_w <= :data:`DELTA_W_MAX`).
+    factorise_s : float
+        Wall time of the factorisation(s).
+    residuals : list of float
+        Relative residual ||b - K x|| / ||b|| of the last :meth:`solve`, per column.
+    backward_errors : list of float
+        Normwise backward error ||b - K x|| / (||K|| ||x|| + ||b||) (1-norms) of the last
+        :meth:`solve`, per column: ~1e-16 for a solve as good as the conditioning allows,
+        orders of magnitude more when K is singular and the right-hand side is not in its
+        range (the refinement cannot remove the inconsistent part).
+
+    Raises
+    ------
+    RuntimeError
+        When no delta_w up to :data:`DELTA_W_MAX` gives a factorisation.
+    """
+
+    DELTA_C = 1e-8
+    DELTA_W_MIN = 1e-8
+    DELTA_W_MAX = 1e-2
+    MAX_REFINE = 30
+
+    def __init__(self, H, A):
+        t0 = time.perf_counter()
+        self.n, self.m = H.shape[0], A.shape[0]
+        H, A = sp.csc_matrix(H), sp.csc_matrix(A)
+        self.K = sp.bmat([[H, A.T], [A, None]], format="csc")
+        # explicit diagonal entries everywhere: the elimination tree needs them
+        base = sp.bmat([[H, A.T], [A, sp.csc_matrix((self.m, self.m))]], format="csc")
+        self.delta_c = self.DELTA_C
+        self.F, self.inertia, self.inertia_ok, errors = None, (0, 0), False, []
+        first_ok = None
+        dw = self.DELTA_W_MIN
+        while dw <= self.DELTA_W_MAX * (1 + 1e-12):
+            Kd = (base + sp.diags(np.concatenate([np.full(self.n, dw), np.full(self.m, -self.delta_c)]))).tocsc()
+            try:
+                F = qdldl.Solver(Kd)
+            except RuntimeError as exc:  # a zero pivot: not quasi-definite at this delta_w
+                errors.append(f"delta_w={dw:.0e}: {exc}")
+                dw *= 10.0
+                continue
+            D = F.factors()[1]
+            inertia = (int(np.sum(D > 0)), int(np.sum(D < 0)))
+            if first_ok is None:
+                first_ok = (F, inertia, dw)
+            if inertia == (self.n, self.m):
+                self.F, self.inertia, self.inertia_ok, self.delta_w = F, inertia, True, dw
+                break
+            dw *= 10.0
+        if self.F is None:
+            if first_ok is None:
+                raise RuntimeError("no regularised LDL' factorisation up to delta_w = "
+                                   f"{self.DELTA_W_MAX:g}: " + "; ".join(errors[-2:]))
+            # wrong inertia throughout: keep the least regularised factorisation (the
+            # refinement still converges to K's solution if K is non-singular)
+            self.F, self.inertia, self.delta_w = first_ok
+        self.factorise_s = time.perf_counter() - t0
+        self.norm_K = float(spla.norm(self.K, 1))
+        self.residuals: list[float] = []
+        self.backward_errors: list[float] = []
+
+    def solve(self, b) -> np.ndarray:
+        """K^-1 b by the regularised factorisation and iterative refinement.
+
+        Parameters
+        ----------
+        b : array_like
+            (n + m,) or (n + m, k) right-hand side(s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The solution, shaped like ``b``; ``residuals`` holds the relative residuals.
+        """
+        b = np.asarray(b, dtype=float)
+        B = b.reshape(b.shape[0], -1)
+        X = np.zeros_like(B)
+        self.residuals, self.backward_errors = [], []
+        for j in range(B.shape[1]):
+            bj = B[:, j]
+            nb = np.linalg.norm(bj)
+            if nb == 0.0:
+                self.residuals.append(0.0)
+                self.backward_errors.append(0.0)
+                continue
+            x = self.F.solve(bj)
+            r = bj - self.K @ x
+            best = np.linalg.norm(r)
+            for _ in range(self.MAX_REFINE):
+                x_new = x + self.F.solve(r)
+                r_new = bj - self.K @ x_new
+                nr = np.linalg.norm(r_new)
+                if nr >= 0.9 * best:  # stagnated (or diverging): keep the best iterate
+                    if nr < best:
+                        x, best = x_new, nr
+                    break
+                x, r, best = x_new, r_new, nr
+                if best <= 1e-14 * nb:
+                    break
+            X[:, j] = x
+            self.residuals.append(float(best / nb))
+            self.backward_errors.append(float(best / (self.norm_K * np.abs(x).sum() + np.abs(bj).sum())))
+        return X.reshape(b.shape)
+
+
 def _extreme_eig(op, n: int, which: str) -> float:
     """Largest ("LA") or smallest ("SA") eigenvalue of a symmetric operator (Lanczos)."""
     if n <= 3:  # ARPACK needs k < n: apply the operator to the identity instead
@@ -204,22 +358,37 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
         out["null_space_dim"] = int(Z.shape[1])
         out["method"] = "dense SVD and eigenvalues"
         return out
-    out["method"] = "Lanczos on the factorised systems (scipy eigsh)"
-    # LICQ: sigma_min(A)^2 = 1 / lambda_max((A A')^-1); sigma_max^2 = lambda_max(A A')
+    out["method"] = "inertia of the regularised LDL' factorisation and Lanczos (scipy eigsh)"
+    # LICQ: sigma_min(A)^2 = 1 / lambda_max((A A')^-1), sigma_max^2 = lambda_max(A A').
+    # (A A')^-1 v is -y of [[I, A'], [A, 0]] [x; y] = [0; v]: the augmented matrix has the
+    # condition number of A, not of A A' (whose sigma_min^2 ~ 1e-19 sigma_max^2 on ror-7g
+    # would drown in rounding), and is solved by the same regularised LDL' + refinement; a
+    # refinement that cannot bring the residual down means A is singular to working precision.
     if ma:
-        AAt = (A @ A.T).tocsc()
         try:
-            lu = spla.splu(AAt)
-            inv = spla.LinearOperator(AAt.shape, matvec=lu.solve, dtype=float)
+            aug = RegularisedKKT(sp.eye(nF, format="csc"), A)
+            worst = [0.0]
+
+            def inv_aat(v):
+                y = -aug.solve(np.concatenate([np.zeros(nF), v]))[nF:]
+                worst[0] = max(worst[0], max(aug.backward_errors))
+                return y
+
+            inv = spla.LinearOperator((ma, ma), matvec=inv_aat, dtype=float)
             lmax_inv = _extreme_eig(inv, ma, "LA")
-            lmax = _extreme_eig(spla.aslinearoperator(AAt), ma, "LA")
-            out["licq_sigma_min"] = float(1.0 / np.sqrt(lmax_inv))
+            lmax = _extreme_eig(spla.aslinearoperator((A @ A.T).tocsc()), ma, "LA")
+            out["licq_sigma_min"] = float(1.0 / np.sqrt(lmax_inv)) if lmax_inv > 0 else 0.0
             out["licq_sigma_max"] = float(np.sqrt(lmax))
-            out["licq"] = bool(out["licq_sigma_min"] > 1e-10 * out["licq_sigma_max"])
+            out["licq_backward_error"] = float(worst[0])
+            out["licq"] = bool(worst[0] < BACKWARD_ERROR_TOL
+                               and out["licq_sigma_min"] > 1e-10 * out["licq_sigma_max"])
+            if worst[0] >= BACKWARD_ERROR_TOL:
+                out["licq_note"] = (f"[[I, A'], [A, 0]] solves stall at a backward error of {worst[0]:.1e}: "
+                                    "the active constraint gradients are linearly dependent")
         except (RuntimeError, spla.ArpackNoConvergence) as exc:
             out["licq"] = False
             out["licq_sigma_min"] = 0.0
-            out["licq_note"] = f"A A' could not be factorised or iterated: {exc}"
+            out["licq_note"] = f"the augmented system could not be factorised or iterated: {exc}"
     else:
         out["licq"] = True
     # SOSC: v -> Z (Z'HZ)^-1 Z' v is one solve with the factorised KKT matrix; its
@@ -228,12 +397,18 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
         return K_lu.solve(np.concatenate([v, np.zeros(ma)]))[:nF]
 
     M = spla.LinearOperator((nF, nF), matvec=mv, dtype=float)
+    # the inertia of the regularised factorisation: (nF, ma) at delta_w means no reduced
+    # Hessian eigenvalue below about -delta_w; the Lanczos value below is the exact one
+    out["sosc_inertia"] = {"delta_w": K_lu.delta_w, "inertia": list(K_lu.inertia), "expected": [nF, ma],
+                           "ok": K_lu.inertia_ok}
     try:
         hi = _extreme_eig(M, nF, "LA")
-        lo = _extreme_eig(M, nF, "SA")
         out["reduced_hessian_min_eig"] = float(1.0 / hi) if hi > 0 else None
-        out["reduced_hessian_most_negative_eig"] = float(1.0 / lo) if lo < -1e-12 * abs(hi) else None
-        out["sosc"] = bool(hi > 0 and out["reduced_hessian_most_negative_eig"] is None)
+        out["reduced_hessian_most_negative_eig"] = None
+        if not K_lu.inertia_ok:  # look for the negative curvature itself
+            lo = _extreme_eig(M, nF, "SA")
+            out["reduced_hessian_most_negative_eig"] = float(1.0 / lo) if lo < -1e-12 * abs(hi) else None
+        out["sosc"] = bool(hi > 0 and K_lu.inertia_ok and out["reduced_hessian_most_negative_eig"] is None)
     except spla.ArpackNoConvergence:
         out["sosc"] = None
         out["sosc_note"] = "Lanczos iterations did not converge"
@@ -298,12 +473,11 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
     H_FB = H[Fi][:, Bi]
     A = J[ai][:, Fi].tocsc()
     A_B = J[ai][:, Bi]
-    K = sp.bmat([[H_FF, A.T], [A, None]], format="csc")
     t0 = time.perf_counter()
     try:
-        K_lu = spla.splu(K)
+        K_lu = RegularisedKKT(H_FF, A)
         singular = None
-    except RuntimeError as exc:  # exactly singular: LICQ or SOSC fails
+    except RuntimeError as exc:  # no factorisation: LICQ or SOSC fails
         K_lu, singular = None, str(exc)
     t_fact = time.perf_counter() - t0
 
@@ -317,9 +491,11 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
     dw = np.full((n, k), np.nan)
     dlam_g = np.zeros((m, k))
     dlam_x = np.zeros((n, k))
+    kkt_residual = kkt_backward = None
     if K_lu is not None:
-        sol = K_lu.solve(np.vstack([rhs1, rhs2]))
-        sol = sol.reshape(nF + ma, k)
+        sol = K_lu.solve(np.vstack([rhs1, rhs2]).reshape(nF + ma, k))
+        kkt_residual = max(K_lu.residuals, default=0.0)
+        kkt_backward = max(K_lu.backward_errors, default=0.0)
         dw[Fi] = sol[:nF]
         dw[Bi] = dwB
         dlam_g[ai] = sol[nF:]
@@ -387,6 +563,10 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
         "complementarity_violations": int(np.sum(gs == "complementarity") + np.sum(xs == "complementarity")),
         "slack_tol": slack_tol, "mult_tol": mult_tol,
         "kkt_singular": singular,
+        "kkt_residual": kkt_residual, "kkt_backward_error": kkt_backward,
+        "kkt_regularisation": ({"delta_w": K_lu.delta_w, "delta_c": K_lu.delta_c,
+                                "inertia": list(K_lu.inertia), "inertia_ok": K_lu.inertia_ok}
+                               if K_lu is not None else None),
         "time_eval_s": t_eval, "time_factorise_s": t_fact, "time_solve_s": t_solve,
         "time_build_s": funcs.build_s,
     }
@@ -396,6 +576,23 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
         diag["time_checks_s"] = time.perf_counter() - t0
     elif K_lu is None:
         diag.update({"licq": None, "sosc": None})
+    # the implicit function theorem needs a non-singular KKT matrix: LICQ and SOSC, and
+    # refined solves that reach a small residual
+    if K_lu is not None:
+        broken = []
+        if kkt_backward is not None and kkt_backward > BACKWARD_ERROR_TOL:
+            broken.append(f"the KKT solve stalls at a backward error of {kkt_backward:.1e}: "
+                          "the KKT matrix is singular")
+        if diag.get("licq") is False:
+            broken.append("the active constraint gradients are (numerically) dependent: LICQ fails, "
+                          "the multipliers are not unique")
+        if diag.get("sosc") is False:
+            broken.append("the reduced Hessian is not positive definite: second-order sufficiency fails")
+        if broken:
+            valid[:] = False
+            dw[:] = np.nan
+            for j in range(k):
+                reasons[j].extend(broken)
     diag["time_total_s"] = time.perf_counter() - t_all
     diag["status_g"] = gs
     diag["status_x"] = xs

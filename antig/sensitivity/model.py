@@ -35,7 +35,11 @@ __all__ = ["ParametricModel", "parametric_model"]
 
 @dataclass
 class ParametricModel:
-    """A beat-averaged DAE whose parameters include theta, with the rest-state derivatives.
+    """A circulation DAE whose parameters include theta, with the rest-state derivatives.
+
+    The resting state is the beat-averaged model's (a Newton solve); a pulsatile DAE
+    starts from its mid-diastolic image (:func:`antig.model.dae.pulsatile_start`), and its
+    derivatives are those of that affine map.
 
     Attributes
     ----------
@@ -52,7 +56,8 @@ class ParametricModel:
         (n_p, n_theta) total derivative of the parameter vector (theta's own columns,
         ``reflex.p_set`` and the myogenic references through the rest state).
     dx0_dtheta, dz0_dtheta : numpy.ndarray
-        (n_x, n_theta), (n_z, n_theta) derivatives of the resting state.
+        (n_x, n_theta), (n_z, n_theta) derivatives of the initial state of ``dae`` (the
+        pulsatile one: n_z = 0).
     """
 
     dae: CirculationDAE
@@ -79,7 +84,8 @@ class ParametricModel:
             The parameter vector of ``dae`` with theta, ``reflex.p_set`` and the myogenic
             references (mmHg) updated.
         x_rest, z_rest : numpy.ndarray
-            The resting state at theta (model units).
+            The initial state of ``dae`` at theta (model units; the pulsatile image of the
+            resting state, with an empty ``z_rest``, for a pulsatile DAE).
 
         Raises
         ------
@@ -97,6 +103,8 @@ class ParametricModel:
         pv[self.dae.index("p", "reflex.p_set")] = p_set
         for (k, _src), r in zip(self._myo, refs):
             pv[self.dae.index("p", f"connections.{k}.myogenic_ref")] = r
+        if self.dae.fidelity == "pulsatile":
+            return pv, dae_mod.pulsatile_start(self.dae.spec, self.dae, self._base, x, z), np.zeros(0)
         return pv, x, z
 
 
@@ -108,8 +116,9 @@ def _references(base, myo, x, z) -> np.ndarray:
     return np.array(f(0.0, x, z, base.u_rest(), base.p_values)).ravel()
 
 
-def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> ParametricModel:
-    """Build the beat-averaged DAE with parameters ``names`` and its rest-state derivatives.
+def parametric_model(spec: ModelSpec, names, where: str = "parameters",
+                     fidelity: str = "beat-averaged") -> ParametricModel:
+    """Build the DAE with parameters ``names`` and its rest-state derivatives.
 
     Parameters
     ----------
@@ -119,6 +128,8 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
         Parameter names (short names allowed, see :func:`resolve_parameters`).
     where : str
         Where the names came from (for the error message).
+    fidelity : {"beat-averaged", "pulsatile"}
+        The DAE to build (the resting state is always the beat-averaged model's).
 
     Returns
     -------
@@ -131,7 +142,11 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
     RuntimeError
         If the resting state found does not satisfy the resting-state equations (residual
         above 1e-6).
+    ValueError
+        For an unknown fidelity.
     """
+    if fidelity not in dae_mod.FIDELITIES:
+        raise ValueError(f"unknown fidelity {fidelity!r}; choose one of {', '.join(dae_mod.FIDELITIES)}")
     names = resolve_parameters(names, spec, where)
     walls_p = [n for n in names if n.startswith("walls.")]
     free = tuple(n for n in names if n not in walls_p)
@@ -143,7 +158,7 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
     myo = tuple((k, c.source) for k, c in spec.connections.items() if c.myogenic_gain > 0)
     refs = _references(base, myo, x0, z0)
     ref_syms = {k: ca.SX.sym(f"connections.{k}.myogenic_ref") for k, _ in myo}
-    dae, _ = dae_mod._assemble(spec, "beat-averaged", free, myogenic_ref=ref_syms)
+    dae, _ = dae_mod._assemble(spec, fidelity, free, myogenic_ref=ref_syms)
     p_ext = ca.vertcat(dae.p, *[ref_syms[k] for k, _ in myo])
     p_names = list(dae.p_names) + [f"connections.{k}.myogenic_ref" for k, _ in myo]
     pv = dae.p_values.copy()
@@ -182,6 +197,15 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters") -> Param
     for i, (k, _) in enumerate(myo):
         dp[p_names.index(f"connections.{k}.myogenic_ref")] = dref[i]
     theta = np.array([dae.p_values[p_names.index(n)] for n in names])
+    dx0, dz0 = dv[:nx], dv[nx:nx + nz]
+    if fidelity == "pulsatile":
+        # the pulsatile start is affine in the resting state: its derivative is the map
+        # of the derivative minus the map of zero
+        start = lambda xx, zz: dae_mod.pulsatile_start(spec, dae, base, xx, zz)  # noqa: E731
+        dae = replace(dae, x_rest=start(x0, z0), z_rest=np.zeros(0))
+        off = start(np.zeros(nx), np.zeros(nz))
+        dx0 = np.column_stack([start(dx0[:, j], dz0[:, j]) - off for j in range(len(names))]) \
+            if names else np.zeros((len(dae.x_names), 0))
+        dz0 = np.zeros((0, len(names)))
     return ParametricModel(dae=dae, names=names, theta=theta, units=[parameter_unit(n) for n in names],
-                           dp_dtheta=dp, dx0_dtheta=dv[:nx], dz0_dtheta=dv[nx:nx + nz],
-                           _base=base, _myo=myo)
+                           dp_dtheta=dp, dx0_dtheta=dx0, dz0_dtheta=dz0, _base=base, _myo=myo)

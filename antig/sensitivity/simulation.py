@@ -1,11 +1,14 @@
 """Sensitivities of a simulation: d y(t) / d theta for named outputs, and of scalar summaries.
 
 The trajectories come from the same SUNDIALS integrator as :func:`antig.simulate.simulate`
-(IDAS for the beat-averaged DAE); their derivatives are forward sensitivities of that
-integrator (CasADi differentiates the integrator call: IDAS integrates the sensitivity
-equations alongside the states, one direction per parameter), seeded with the total
-derivatives of the initial state and of the parameter vector (rest state, baroreflex set
-point and autoregulation references move with theta, :mod:`antig.sensitivity.model`).
+(:func:`antig.simulate.integrator`: IDAS for the beat-averaged DAE, CVODES for the
+pulsatile ODE); their derivatives are forward sensitivities of that integrator (CasADi
+differentiates the integrator call: the solver integrates the sensitivity equations
+alongside the states, one direction per parameter), seeded with the total derivatives of
+the initial state and of the parameter vector (rest state, baroreflex set point and
+autoregulation references move with theta, :mod:`antig.sensitivity.model`). A pulsatile
+run differentiates its 1-G warm-up too: the beat it starts the profile on depends on
+theta.
 
 Scalar summaries:
 
@@ -26,8 +29,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..profiles import GProfile
-from ..simulate import input_expressions
+from ..profiles import GProfile, plateau
+from ..simulate import PULSATILE_WARMUP_S, input_expressions, integrator
 from .model import ParametricModel
 
 __all__ = ["SimulationSensitivity", "simulation_sensitivity", "min_sensitivity", "crossing_sensitivity",
@@ -64,7 +67,8 @@ class SimulationSensitivity:
 
 def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", pressure_breathing: bool = False,
                            outputs=("p_eye", "p_arch", "p_brain"), t_end: float | None = None, dt: float = 0.05,
-                           rtol: float = 1e-8, atol: float = 1e-8, theta=None) -> SimulationSensitivity:
+                           rtol: float = 1e-8, atol: float = 1e-8, theta=None,
+                           warmup_s: float | None = None) -> SimulationSensitivity:
     """Simulate and differentiate the named outputs with respect to theta.
 
     Parameters
@@ -85,6 +89,9 @@ def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", 
         Integrator tolerances (they apply to the sensitivities too).
     theta : array_like, optional
         Evaluate at other parameter values (rest state re-solved); default nominal.
+    warmup_s : float, optional
+        Pulsatile DAE: the 1-G warm-up before the profile, s (default as
+        :func:`antig.simulate.simulate`); ignored for the beat-averaged one.
 
     Returns
     -------
@@ -109,15 +116,19 @@ def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", 
     else:
         p_val, x0, z0 = pm.at(theta)
     u = input_expressions(dae, profile, suit, pressure_breathing)
-    problem = {"t": dae.t, "x": dae.x, "z": dae.z, "p": dae.p,
-               "ode": ca.substitute(dae.ode, dae.u, u), "alg": ca.substitute(dae.alg, dae.u, u)}
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "calc_ic": True}
-    F = ca.integrator("sens", "idas", problem, float(grid[0]), grid, opts)
     xs, ps = ca.MX.sym("x0", x0.size), ca.MX.sym("p", p_val.size)
-    r = F(x0=xs, p=ps, z0=z0)
+    x_start = xs
+    pulsatile = dae.fidelity == "pulsatile"
+    warm = (PULSATILE_WARMUP_S if warmup_s is None else float(warmup_s)) if pulsatile else 0.0
+    if warm > 0:  # as simulate(): beat at 1 G without suit, then start the profile
+        Fw = integrator(dae, plateau(1.0, warm + 1.0), "none", False, np.array([0.0, warm]), rtol, atol)
+        x_start = Fw(x0=xs, p=ps)["xf"][:, -1]
+    F = integrator(dae, profile, suit, pressure_breathing, grid, rtol, atol)
+    r = F(x0=x_start, p=ps, z0=z0) if dae.z.numel() else F(x0=x_start, p=ps)
+    zf = r["zf"] if dae.z.numel() else ca.DM(0, grid.size)
     U = np.array(ca.Function("u", [dae.t], [u]).map(grid.size)(grid))
     yf = dae.output_function(list(outputs)).map(grid.size)
-    Y = yf(ca.DM(grid).T, r["xf"], r["zf"], ca.DM(U), ca.repmat(ps, 1, grid.size))  # (n_out, n_t)
+    Y = yf(ca.DM(grid).T, r["xf"], zf, ca.DM(U), ca.repmat(ps, 1, grid.size))  # (n_out, n_t)
     seeds = ca.DM(np.vstack([pm.dx0_dtheta, pm.dp_dtheta]))
     dY = ca.jtimes(ca.vec(Y), ca.vertcat(xs, ps), seeds)
     fun = ca.Function("sens", [xs, ps], [Y, dY])
