@@ -50,11 +50,12 @@ __all__ = ["KKTSensitivity", "ParametricNLPFunctions", "RegularisedKKT", "nlp_se
 #: problems with fewer free variables than this get dense LICQ / SOSC checks (exact SVD)
 DENSE_LIMIT = 1500
 #: a refined solve (with the KKT matrix, or with the augmented matrix of the active
-#: constraints for LICQ) whose normwise backward error stalls above this means a singular
-#: matrix and a right-hand side outside its range: a backward-stable solve reaches ~1e-16
-#: (ror-7g: 1e-17 .. 1e-15), an inconsistent one ~ delta_c / ||K|| (the dependent-
-#: constraint test: 1e-9)
-BACKWARD_ERROR_TOL = 1e-12
+#: constraints for LICQ) whose relative residual ||b - K x|| / ||b|| stalls above this
+#: means a singular matrix and a right-hand side with a part outside its range, which no
+#: refinement removes (the dependent-constraint test: ~0.5); non-singular systems refine
+#: to 1e-13 .. 3e-7 (ror-7g at 20 and 100 intervals; the backward errors are 1e-19 ..
+#: 1e-12, also reported)
+RESIDUAL_TOL = 1e-3
 
 
 def _csc(dm) -> sp.csc_matrix:
@@ -367,11 +368,12 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
     if ma:
         try:
             aug = RegularisedKKT(sp.eye(nF, format="csc"), A)
-            worst = [0.0]
+            worst = [0.0, 0.0]
 
             def inv_aat(v):
                 y = -aug.solve(np.concatenate([np.zeros(nF), v]))[nF:]
-                worst[0] = max(worst[0], max(aug.backward_errors))
+                worst[0] = max(worst[0], max(aug.residuals))
+                worst[1] = max(worst[1], max(aug.backward_errors))
                 return y
 
             inv = spla.LinearOperator((ma, ma), matvec=inv_aat, dtype=float)
@@ -379,11 +381,11 @@ def _licq_sosc(H_FF, A, K_lu, nF, ma, dense: bool) -> dict:
             lmax = _extreme_eig(spla.aslinearoperator((A @ A.T).tocsc()), ma, "LA")
             out["licq_sigma_min"] = float(1.0 / np.sqrt(lmax_inv)) if lmax_inv > 0 else 0.0
             out["licq_sigma_max"] = float(np.sqrt(lmax))
-            out["licq_backward_error"] = float(worst[0])
-            out["licq"] = bool(worst[0] < BACKWARD_ERROR_TOL
+            out["licq_residual"], out["licq_backward_error"] = float(worst[0]), float(worst[1])
+            out["licq"] = bool(worst[0] < RESIDUAL_TOL
                                and out["licq_sigma_min"] > 1e-10 * out["licq_sigma_max"])
-            if worst[0] >= BACKWARD_ERROR_TOL:
-                out["licq_note"] = (f"[[I, A'], [A, 0]] solves stall at a backward error of {worst[0]:.1e}: "
+            if worst[0] >= RESIDUAL_TOL:
+                out["licq_note"] = (f"[[I, A'], [A, 0]] solves stall at a relative residual of {worst[0]:.1e}: "
                                     "the active constraint gradients are linearly dependent")
         except (RuntimeError, spla.ArpackNoConvergence) as exc:
             out["licq"] = False
@@ -580,8 +582,8 @@ def nlp_sensitivity(funcs: ParametricNLPFunctions | dict, w, lam_g, lam_x, p, lb
     # refined solves that reach a small residual
     if K_lu is not None:
         broken = []
-        if kkt_backward is not None and kkt_backward > BACKWARD_ERROR_TOL:
-            broken.append(f"the KKT solve stalls at a backward error of {kkt_backward:.1e}: "
+        if kkt_residual is not None and kkt_residual > RESIDUAL_TOL:
+            broken.append(f"the KKT solve stalls at a relative residual of {kkt_residual:.1e}: "
                           "the KKT matrix is singular")
         if diag.get("licq") is False:
             broken.append("the active constraint gradients are (numerically) dependent: LICQ fails, "
