@@ -287,8 +287,11 @@ def test_delay_s_reaches_the_model(tmp_path):
 #: oscillated around 1e-2 after 400 iterations (~10 min; effort 45 900 kPa^2 s against the
 #: standard valve's 207 300), at 20 intervals it stopped on NaN wall-law evaluations. Not run
 #: (it would spend CI's budget to fail), reported as open (issue 4).
-_NOT_YET_RUN = pytest.mark.xfail(run=False, reason="does not converge yet (IPOPT oscillates at 1e-2 violation after "
-                                 "400 iterations): the three-bladder GOR-9G solve (issue 4, open)")
+_NOT_YET_RUN = pytest.mark.xfail(run=False, reason="does not converge yet: IPOPT stalls with collocation residuals "
+                                 "of 1e-2 to 1e-1 in the leg-vein volume and venous-tone rows at 89-96 s (end of the "
+                                 "9-G hold and the offset), at 100 and 200 intervals, with mu monotone, with a "
+                                 "smoothness weight of 0.1 and with a C2 collapse law (2026-12-15): the three-bladder "
+                                 "GOR-9G solve (issue 4, open)")
 SHIPPED = ["ror-7g", "sacm", "air-combat-50s", pytest.param("gor-9g-bladders", marks=_NOT_YET_RUN)]
 
 
@@ -352,9 +355,6 @@ def test_local_backoff_only_where_the_resimulation_falls_short():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(run=False, reason="not yet run to completion: the 20-interval multiple-shooting solve of ror-7g "
-                   "had not converged after 54 min wall / 6 CPU-min (Newton NaNs on trial steps); the toy "
-                   "problem checks the shooting code against its closed form (issue 4, open)")
 def test_multiple_shooting_agrees_with_collocation():
     """Both transcriptions discretise with the same Radau IIA method on the same mesh and
     constrain the same points, so their optima are the same discrete solution: objectives

@@ -88,6 +88,8 @@ __all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", 
            "DEGREE", "radau_matrices", "linear_solver", "variant_dae", "mesh"]
 
 DEGREE = 3
+#: IPOPT's acceptable tolerance for multiple shooting (see make_solver)
+SHOOTING_ACCEPTABLE_TOL = 1e-4
 #: how IPOPT gets the NLP derivatives (Transcription.derivative_options)
 DERIVATIVE_MODES = ("structured", "compiled", "automatic")
 #: command scaling (kPa per unit decision)
@@ -1218,6 +1220,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         J_ref=J_ref, c_max=c_max,
     )
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
+    tr.info["shooting"] = bool(shooting)
     if pf is not None:
         tr.info["structured"] = _Structured(pf, T, S_rows, A, w_sym, P_sym, obj_q, g, Vall, TQ, HQ, EQ, PQ,
                                             parallelization)
@@ -1503,6 +1506,13 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         "ipopt.mumps_pivot_order": 5,
         "print_time": False,
     }
+    if tr.info.get("shooting"):
+        # the shooting NLP's functions hold a Newton solve per interval; their derivatives
+        # (implicit-function theorem at the computed root) carry its error, and on ror-7g
+        # the dual infeasibility stalls at 2e-5 .. 4e-5 once the primal is at 1e-11: accept
+        # the iterate after 15 iterations below 1e-4 (IPOPT's "acceptable" termination; the
+        # optimum agrees with the collocation one, tests/test_ocp.py)
+        opts.update({"ipopt.acceptable_tol": SHOOTING_ACCEPTABLE_TOL, "ipopt.acceptable_iter": 15})
     if warm_start:
         opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
