@@ -42,10 +42,7 @@ def toy():
     tr = collocate(stage, 0.0, 1.0, N, p_default=np.array([1.0]), x0_default=np.zeros(2),
                    e_default=np.zeros((1, 3 * N)), c_max=10.0, rate_max_per_s=100.0, threshold=1.0)
     active = tr.t_colloc >= 1.0 - 1e-12
-    # IPOPT tolerance 1e-10: the closed-form check asks 1e-6 relative, and with the monotone
-    # barrier update IPOPT stops at tol 1e-8 with the objective 2e-6 off (the complementarity
-    # of the active bounds), so the solver's error must be pushed well below the check
-    return tr, make_solver(tr, options={"ipopt.tol": 1e-10}), active
+    return tr, make_solver(tr), active
 
 
 @pytest.mark.parametrize("b,a,p0,v0", [(1.0, 0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0), (1.0, 0.2, 0.1, -0.3)])
