@@ -3,7 +3,7 @@
 Each variant is one change against ``default`` (what ``antig solve`` does: structured exact
 derivatives -- per-collocation-point SX Jacobian and Hessian mapped over the points and
 assembled by constant sparse maps, :mod:`antig.ocp.derivatives` -- IPOPT + MUMPS,
-``mu_strategy monotone``, ``perturb_always_cd``, initial guess from a simulation of the
+``mu_strategy adaptive``, ``perturb_always_cd``, initial guess from a simulation of the
 standard G-valve). The hooks are ``build_transcription(..., parallelization=)`` and
 ``make_solver(tr, options=, derivatives=)``.
 """
@@ -32,8 +32,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
                    "solver_options": {"ipopt.mumps_pivot_order": 7}},
     "lbfgs": {"description": "limited-memory Hessian (L-BFGS) instead of the exact Hessian",
               "solver_options": {"ipopt.hessian_approximation": "limited-memory"}},
-    "mu-adaptive": {"description": "mu_strategy adaptive instead of monotone (IPOPT's default, antig's)",
-                    "solver_options": {"ipopt.mu_strategy": "adaptive"}},
+    "mu-monotone": {"description": "mu_strategy monotone (IPOPT's default) instead of adaptive",
+                    "solver_options": {"ipopt.mu_strategy": "monotone"}},
     "no-perturb-cd": {"description": "without perturb_always_cd (IPOPT's default inertia correction)",
                       "solver_options": {"ipopt.perturb_always_cd": "no"}},
     "guess-rest": {"description": "initial guess: 1-G resting state everywhere, commands 0",

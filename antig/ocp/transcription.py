@@ -1496,9 +1496,7 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         # a progress callback replaces IPOPT's own (developer-oriented) log
         "ipopt.print_level": 5 if verbose and progress is None else 0,
         "ipopt.sb": "yes",
-        # monotone barrier updates: on ror-7g 0.65x (100 intervals: 38 iterations against 52)
-        # and 0.76x (300) of the IPOPT CPU time of "adaptive" (benchmarks/README.md)
-        "ipopt.mu_strategy": "monotone",
+        "ipopt.mu_strategy": "adaptive",
         # the collocation Jacobian is numerically rank-deficient at times (blood-volume
         # invariant); regularising it from the start avoids ~15 wasted factorisations
         # per iteration of IPOPT's inertia correction
