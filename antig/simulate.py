@@ -32,6 +32,7 @@ PULSATILE_WARMUP_S = 10.0
 __all__ = [
     "PULSATILE_WARMUP_S",
     "integrator",
+    "warmup_integrator",
     "SuitSchedule",
     "SimulationResult",
     "simulate",
@@ -453,11 +454,7 @@ def simulate(
     if dae.fidelity == "pulsatile":
         warm = PULSATILE_WARMUP_S if warmup_s is None else float(warmup_s)
         if warm > 0:
-            from .profiles import plateau
-
-            rest = _integrate(dae, plateau(1.0, warm + 1.0), "none", False, np.array([0.0, warm]),
-                              x_start, z_start, p_val, rtol, atol)
-            x_start = rest[0][-1]
+            x_start = np.array(warmup_integrator(dae, warm, rtol, atol)(x0=x_start, p=p_val)["xf"])[:, -1]
             # keep the phase so that the run starts in mid-diastole of a beat
     n = int(round((t_end - t0) / dt))
     grid = t0 + dt * np.arange(n + 1)
@@ -537,6 +534,29 @@ def integrator(dae, profile, suit, pbg, grid, rtol: float, atol: float) -> ca.Fu
     except RuntimeError:
         opts.pop("scale_abstol", None)
         return ca.integrator("sim", solver, problem, float(grid[0]), grid, opts)
+
+
+def warmup_integrator(dae, warm_s: float, rtol: float, atol: float) -> ca.Function:
+    """The 1-G warm-up of a pulsatile run (no suit, no pressure breathing) as an integrator.
+
+    Parameters
+    ----------
+    dae : CirculationDAE
+        The pulsatile DAE.
+    warm_s : float
+        Warm-up duration, s (> 0).
+    rtol, atol : float
+        Integrator tolerances.
+
+    Returns
+    -------
+    casadi.Function
+        (x0, p) -> xf at [0, warm_s]: the state it ends on (last column) starts the run;
+        differentiable by CasADi (the sensitivities of a pulsatile run go through it).
+    """
+    from .profiles import plateau
+
+    return integrator(dae, plateau(1.0, warm_s + 1.0), "none", False, np.array([0.0, warm_s]), rtol, atol)
 
 
 def _integrate(dae, profile, suit, pbg, grid, x0, z0, p_val, rtol, atol):

@@ -1012,9 +1012,9 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         for j in range(n_node):
             if k > 0 and j == 0 and not shooting:
                 # Radau's last point is the interval end (tau = 1): the next interval starts
-                # on the SAME variables. No continuity rows: the KKT blocks per interval are
-                # a quarter smaller and IPOPT's factorisations ~2x cheaper than with a copy
-                # joined by equality constraints.
+                # on the SAME variables, no copy joined by continuity rows (a quarter fewer
+                # variables; IPOPT's time per iteration is unchanged on ror-7g, MUMPS
+                # eliminated the copies anyway)
                 ix_x[k, 0] = ix_x[k - 1, d]
             else:
                 ix_x[k, j] = take(nx)

@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..profiles import GProfile, plateau
-from ..simulate import PULSATILE_WARMUP_S, input_expressions, integrator
+from ..profiles import GProfile
+from ..simulate import PULSATILE_WARMUP_S, input_expressions, integrator, warmup_integrator
 from .model import ParametricModel
 
 __all__ = ["SimulationSensitivity", "simulation_sensitivity", "min_sensitivity", "crossing_sensitivity",
@@ -121,8 +121,7 @@ def simulation_sensitivity(pm: ParametricModel, profile: GProfile, suit="none", 
     pulsatile = dae.fidelity == "pulsatile"
     warm = (PULSATILE_WARMUP_S if warmup_s is None else float(warmup_s)) if pulsatile else 0.0
     if warm > 0:  # as simulate(): beat at 1 G without suit, then start the profile
-        Fw = integrator(dae, plateau(1.0, warm + 1.0), "none", False, np.array([0.0, warm]), rtol, atol)
-        x_start = Fw(x0=xs, p=ps)["xf"][:, -1]
+        x_start = warmup_integrator(dae, warm, rtol, atol)(x0=xs, p=ps)["xf"][:, -1]
     F = integrator(dae, profile, suit, pressure_breathing, grid, rtol, atol)
     r = F(x0=x_start, p=ps, z0=z0) if dae.z.numel() else F(x0=x_start, p=ps)
     zf = r["zf"] if dae.z.numel() else ca.DM(0, grid.size)
