@@ -394,3 +394,42 @@ def test_vagal_path_is_fast_and_shares_the_static_curve(spec):
     # sympathetic path alone (2-s delay) has barely started
     k2 = int(np.searchsorted(runs[0].t, t_on + 2.0))
     assert hr2[k2] - eff.rest > 2.0 * (hr1[k2] - eff.rest)
+
+
+def test_venous_valve_width_parameter(dae):
+    """``valves.width`` (free) is the opening width of the venous valves' smooth diode:
+    at its default the DAE is the baked-in one, and at 2 mmHg the popliteal valve passes
+    the flow the diode law Q = dp/R (leak + (1 - leak) (1 + tanh(dp / 2w)) / 2) gives for the
+    same pressure drop (dp recovered from the flow at the model's width by root finding)."""
+    from scipy.optimize import brentq
+
+    from antig.model.dae import VALVE_WIDTH_PARAM
+
+    dw = build_dae(dae.spec, free=(VALVE_WIDTH_PARAM,))
+    i_w = dw.index("p", VALVE_WIDTH_PARAM)
+    w0 = float(dw.p_values[i_w])
+    R = dae.spec.connections["popliteal_vein"].resistance
+    leak = 1e-3  # antig.smooth.smooth_diode's default backward fraction
+
+    def diode(dp, w):
+        return dp / R * (leak + (1 - leak) * 0.5 * (1 + math.tanh(dp / (2 * w))))
+
+    f0 = dae.output_function(["q_popliteal_vein"])
+    fw = dw.output_function(["q_popliteal_vein"])
+    p_w = [n for n in dw.p_names if n != VALVE_WIDTH_PARAM]
+    assert p_w == dae.p_names  # the extra parameter is the only difference
+    i_calf = dae.index("x", "V_ven_calf")
+    # the calf veins around rest, the valve open forward (dp > 0: there the diode law is
+    # monotone in dp, so the root is unique) and from deep in its bend to past it
+    for dv in (-2.0, -1.0, 0.0, 2.0, 5.0):
+        x = np.asarray(dae.x_rest, dtype=float).copy()
+        x[i_calf] += dv
+        u = dae.u_rest()
+        pw = np.asarray(dw.p_values, dtype=float).copy()
+        p_nom = pw[[dw.index("p", n) for n in p_w]]
+        q0 = float(f0(0.0, x, dae.z_rest, u, p_nom))
+        assert float(fw(0.0, x, dae.z_rest, u, pw)) == pytest.approx(q0, rel=1e-12, abs=1e-12)
+        assert q0 > 0
+        dp = brentq(lambda d: diode(d, w0) - q0, 0.0, 1e4, xtol=1e-14)
+        pw[i_w] = 2.0
+        assert float(fw(0.0, x, dae.z_rest, u, pw)) == pytest.approx(diode(dp, 2.0), rel=1e-9, abs=1e-9)

@@ -282,17 +282,7 @@ def test_delay_s_reaches_the_model(tmp_path):
 
 # --- shipped problems (slow: each is a full solve) --------------------------------------
 
-#: the three-bladder GOR-9G problem (aortic arch >= 70 mmHg at 9 G, near the circulation's
-#: collapse) does not converge yet: at 100 intervals IPOPT's constraint violation still
-#: oscillated around 1e-2 after 400 iterations (~10 min; effort 45 900 kPa^2 s against the
-#: standard valve's 207 300), at 20 intervals it stopped on NaN wall-law evaluations. Not run
-#: (it would spend CI's budget to fail), reported as open (issue 4).
-_NOT_YET_RUN = pytest.mark.xfail(run=False, reason="does not converge yet: IPOPT stalls with collocation residuals "
-                                 "of 1e-2 to 1e-1 in the leg-vein volume and venous-tone rows at 89-96 s (end of the "
-                                 "9-G hold and the offset), at 100 and 200 intervals, with mu monotone, with a "
-                                 "smoothness weight of 0.1 and with a C2 collapse law (2026-12-15): the three-bladder "
-                                 "GOR-9G solve (issue 4, open)")
-SHIPPED = ["ror-7g", "sacm", "air-combat-50s", pytest.param("gor-9g-bladders", marks=_NOT_YET_RUN)]
+SHIPPED = ["ror-7g", "sacm", "air-combat-50s", "gor-9g-bladders"]
 
 
 @pytest.fixture(scope="module")
@@ -393,3 +383,75 @@ def test_variant_rest_state_at_softer_veins_is_steady():
     # 1e-8: Newton's tolerance 1e-10 on the scaled residual, volumes of ~1e3 mL
     assert np.abs(np.array(ode)).max() < 1e-8 and np.abs(np.array(alg)).max() < 1e-8
     assert not np.allclose(variant.x_rest, nominal.x_rest, rtol=1e-3)  # it did move
+
+
+def _fake_homotopy(monkeypatch, converges_from_mmHg):
+    """ProtectionOCP._valve_homotopy on a stub whose IPOPT converges iff the valve width
+    is >= ``converges_from_mmHg``; returns (final width, attempted widths, statuses)."""
+    from types import SimpleNamespace
+
+    import antig.ocp.solve as solve_mod
+
+    monkeypatch.setattr(solve_mod, "variant_dae", lambda dae, params: SimpleNamespace(
+        p_values=np.array([params["valves.width"], 7.0]), x_rest=np.zeros(1)))
+    calls = []
+
+    class Stub:
+        transcription = SimpleNamespace(ix_p_model=np.arange(2), ix_p_x0=np.arange(2, 3), J_ref=1.0)
+
+        def _say(self, *a):
+            pass
+
+        def solver_function(self, warm, max_iter=None):
+            return (warm, max_iter)
+
+        def _call(self, S, tr, P, lbg, ubg, *start):
+            width = float(P[0])
+            calls.append((width, S, len(start), float(start[0][0])))
+            ok = width >= converges_from_mmHg - 1e-12
+            sol = {"w": np.full(3, width), "lam_g": np.zeros(1), "lam_x": np.zeros(3), "f": width}
+            st = {"return_status": "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded",
+                  "iter_count": 10, "cpu_s": 0.0}
+            return sol, st, 0.0
+
+    dae = SimpleNamespace(p_values=np.array([0.5, 7.0]), index=lambda kind, name: 0)
+    sol, stats, _, P, steps = solve_mod.ProtectionOCP._valve_homotopy(Stub(), dae, np.zeros(3), None, None, np.zeros(3))
+    return sol, P, calls, steps
+
+
+def test_valve_homotopy_reaches_the_model_width(monkeypatch):
+    from antig.ocp.solve import HOMOTOPY_FACTOR, HOMOTOPY_START, HOMOTOPY_STEP_MAX_ITER
+
+    sol, P, calls, steps = _fake_homotopy(monkeypatch, 0.0)
+    widths = [c[0] for c in calls]
+    assert widths[0] == pytest.approx(HOMOTOPY_START * 0.5)
+    # geometric steps, the last one exactly at the model's width
+    assert all(b == pytest.approx(max(a * HOMOTOPY_FACTOR, 0.5)) for a, b in zip(widths, widths[1:]))
+    assert widths[-1] == 0.5 and P[0] == 0.5 and sol["f"] == 0.5
+    # the first step is cold (default iteration limit), the others warm and capped
+    assert calls[0][1] == (False, None) and calls[0][2] == 1
+    assert all(c[1] == (True, HOMOTOPY_STEP_MAX_ITER) and c[2] == 3 for c in calls[1:])
+    assert [s["valve_width_mmHg"] for s in steps] == widths
+
+
+def test_valve_homotopy_stops_at_the_narrowest_width_that_converges(monkeypatch):
+    from antig.ocp.solve import HOMOTOPY_FACTOR
+
+    sol, P, calls, steps = _fake_homotopy(monkeypatch, 0.8)
+    final = P[0]
+    assert sol["f"] == final and final >= 0.8  # a converged solution, at its own width
+    failed = [s["valve_width_mmHg"] for s in steps if s["return_status"] != "Solve_Succeeded"]
+    assert failed and all(w < 0.8 for w in failed)
+    # the retries get within one homotopy factor of where convergence stops
+    assert final * HOMOTOPY_FACTOR < 0.8
+    # every warm step starts from the last CONVERGED solution (never from a failed one)
+    last_ok = None
+    for c, s in zip(calls, steps):
+        if last_ok is not None:
+            assert c[3] == last_ok
+        if s["return_status"] == "Solve_Succeeded":
+            last_ok = c[0]
+    assert last_ok == final
+
+    sol, P, calls, steps = _fake_homotopy(monkeypatch, 5.0)  # not even the widest converges
+    assert P is None and len(calls) == 1

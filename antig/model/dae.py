@@ -45,7 +45,7 @@ from . import heart, reflex, suit as suit_laws
 from .spec import EFFECTORS, ModelSpec
 from .steady import rest_state
 
-__all__ = ["CirculationDAE", "build_dae", "FIDELITIES", "free_parameter_names", "pulsatile_start"]
+__all__ = ["CirculationDAE", "build_dae", "FIDELITIES", "free_parameter_names", "pulsatile_start", "VALVE_WIDTH_PARAM"]
 
 FIDELITIES = ("beat-averaged", "pulsatile")
 
@@ -53,6 +53,9 @@ FIDELITIES = ("beat-averaged", "pulsatile")
 _HYDRO = units.G0_CM_PER_S2 / units.MMHG_DYN_PER_CM2
 #: width (mmHg) over which a venous or heart valve opens
 VALVE_WIDTH_MMHG = 0.5
+#: name of the venous valves' opening width among the model numbers (free parameter:
+#: the optimiser's valve homotopy, antig.ocp.solve, changes it without a rebuild)
+VALVE_WIDTH_PARAM = "valves.width"
 
 
 class _Params:
@@ -495,7 +498,7 @@ def _assemble(spec: ModelSpec, fidelity: str, free: tuple[str, ...], myogenic_re
         elif c.law == "linear":
             Qk = dp / R
         elif c.law == "valve":
-            Qk = smooth_diode(dp, R, VALVE_WIDTH_MMHG)
+            Qk = smooth_diode(dp, R, P.get(VALVE_WIDTH_PARAM, VALVE_WIDTH_MMHG))
         else:  # casson: equivalent bundle of narrow vessels with Poiseuille resistance R
             R0 = c.resistance  # vessel count from the nominal (unconstricted) resistance
             r_cap, L_cap = c.casson_radius, c.casson_length

@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import units
+from ..model.dae import VALVE_WIDTH_MMHG
 from ..simulate import simulate
 from .solve import OptimizationResult, dump_toml, margin, schedule_from_knots, simulation_part
 from .transcription import effort_of
@@ -62,7 +63,8 @@ RESULT_FIELDS = {
     "baselines.none": ["objective", "effort_kPa2_s", "min_margin_mmHg", "t_min_margin_s"],
     "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
     "solver": ["name", "linear_solver", "transcription", "return_status", "iterations", "solve_time_s",
-               "build_time_s", "total_time_s", "n_variables", "n_constraints", "intervals", "backoff_mmHg"],
+               "build_time_s", "total_time_s", "n_variables", "n_constraints", "intervals", "backoff_mmHg",
+               "valve_width_mmHg", "homotopy"],
     "files.model": ["path", "sha256"],
     "versions": ["antig", "casadi", "numpy", "scipy", "python"],
 }
@@ -325,6 +327,9 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
             "n_constraints": sv.get("n_constraints"),
             "intervals": sv.get("intervals"),
             "backoff_mmHg": sv.get("backoff_mmHg", 0.0),
+            # maneuver problems solve on the model's valves (no homotopy)
+            "valve_width_mmHg": sv.get("valve_width_mmHg", VALVE_WIDTH_MMHG),
+            "homotopy": sv.get("homotopy", []),
         },
         "files": {"model": {"path": str(prob.model.file), "sha256": sha256_of(prob.model.file)},
                   "problem": {"path": str(prob.file), "sha256": sha256_of(prob.file)}},

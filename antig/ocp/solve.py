@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import units
 from ..datasets import read_toml
-from ..model.dae import CirculationDAE, build_dae
+from ..model.dae import VALVE_WIDTH_MMHG, VALVE_WIDTH_PARAM, CirculationDAE, build_dae
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, simulate
@@ -45,7 +45,20 @@ OBJECTIVE_UNITS = {"effort": "kPa^2 s", "effort-l1": "kPa s", "peak": "kPa"}
 TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
-_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives"}
+_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives", "homotopy"}
+#: [solver] homotopy: "auto" (when a cold solve fails, re-solve through the valve-width
+#: homotopy), "valve-width" (always, skipping the direct attempt), "none"
+HOMOTOPIES = ("auto", "valve-width", "none")
+#: valve-width homotopy (ProtectionOCP.solve): the first NLP smooths the venous valves over
+#: HOMOTOPY_START times the model's opening width, each warm-started step shrinks it by
+#: HOMOTOPY_FACTOR towards the model's; a step that fails is retried halfway (geometrically)
+#: HOMOTOPY_RETRIES times, then the homotopy stops at the narrowest width that converged
+HOMOTOPY_START = 4.0
+HOMOTOPY_FACTOR = 0.7
+HOMOTOPY_RETRIES = 2
+#: IPOPT iteration cap of one warm homotopy step (converged steps take 10-11 iterations on
+#: gor-9g-bladders; a failing one would otherwise run to max_iter)
+HOMOTOPY_STEP_MAX_ITER = 100
 _SUIT_OPT_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s"}
 #: re-simulated margin below which a "solved" schedule counts as violating, mmHg
 MARGIN_TOL_MMHG = 0.5
@@ -437,6 +450,10 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if der not in DERIVATIVE_MODES:
         _fail(path, "[solver] key 'derivatives'", f"{der!r} is not one of {', '.join(DERIVATIVE_MODES)}")
     st.derivatives = der
+    hom = sol.get("homotopy", "auto")
+    if hom not in HOMOTOPIES:
+        _fail(path, "[solver] key 'homotopy'", f"{hom!r} is not one of {', '.join(HOMOTOPIES)}")
+    st.homotopy = hom
     st.intervals = _num(path, "[solver] key 'intervals'", sol.get("intervals", 150), 2, 5000, integer=True)
     if intervals is not None:
         st.intervals = int(intervals)
@@ -578,7 +595,10 @@ class ProtectionOCP:
         tb = time.perf_counter()
         # dae: a prebuilt beat-averaged DAE of the model (antig.sensitivity passes one whose
         # parameters include the autoregulation references)
-        self.dae = dae if dae is not None else build_dae(prob.model, prob.fidelity, free=tuple(free))
+        # the venous valves' opening width is always an NLP parameter: the valve-width
+        # homotopy of solve() changes it without a rebuild
+        self.dae = dae if dae is not None else build_dae(prob.model, prob.fidelity,
+                                                         free=tuple(dict.fromkeys((*free, VALVE_WIDTH_PARAM))))
         self.t0 = float(prob.profile.knots[0][0])
         self.t_end = float(prob.t_end_s)
         self.transcription = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end)
@@ -592,23 +612,26 @@ class ProtectionOCP:
         if self.verbose:
             print(*a, flush=True)
 
-    def solver_function(self, warm: bool) -> "object":
+    def solver_function(self, warm: bool, max_iter: int | None = None) -> "object":
         """The IPOPT Function (cold or warm-start options), built once and cached.
 
         Parameters
         ----------
         warm : bool
             Warm-start options (IPOPT starts from given primal and dual values).
+        max_iter : int, optional
+            IPOPT's iteration limit (default the problem's ``[solver] max_iter``).
 
         Returns
         -------
         casadi.Function
             The ``nlpsol`` Function for :attr:`transcription` with the current linear solver.
         """
-        key = (warm, self.linear_solver)
+        key = (warm, self.linear_solver, max_iter)
         if key not in self._solvers:
+            opts = None if max_iter is None else {"ipopt.max_iter": int(max_iter)}
             self._solvers[key] = make_solver(self.transcription, self.verbose, warm_start=warm,
-                                             linear=self.linear_solver, progress=self._progress())
+                                             linear=self.linear_solver, progress=self._progress(), options=opts)
         return self._solvers[key]
 
     def _progress(self):
@@ -641,6 +664,90 @@ class ProtectionOCP:
                 "lam_x": np.array(sol["lam_x"]).ravel(), "p": np.asarray(P, dtype=float).copy(),
                 "f": float(sol["f"]),
                 "lbg": np.asarray(lbg, dtype=float).copy(), "ubg": np.asarray(ubg, dtype=float).copy()}, st, time.perf_counter() - ts
+
+    def _valve_homotopy(self, dae, P, lbg, ubg, w0):
+        """Solve through a homotopy in the venous valves' opening width.
+
+        The smooth diode of a venous valve bends over its opening width (0.5 mmHg in the
+        reference model); at 9 G the leg valves sit in that bend (0.01-0.25 mmHg across
+        them while blood pools), and IPOPT's iterates stall there with collocation
+        residuals in the leg-vein rows. Wider valves make the same NLP benign: the first
+        step solves it cold at ``HOMOTOPY_START`` times the model's width, each further step
+        warm-starts from the last optimum at ``HOMOTOPY_FACTOR`` times the width, down to the
+        model's. A failed step is retried halfway (geometric mean of the widths) up to
+        ``HOMOTOPY_RETRIES`` times; then the homotopy stops at the narrowest width that
+        converged (``solver.valve_width_mmHg`` of the result says which; the baselines and the
+        re-simulation that measures the margin always use the model's valves).
+
+        Parameters
+        ----------
+        dae : CirculationDAE
+            The model of this solve (its ``p_values`` give the model's width).
+        P : numpy.ndarray
+            NLP parameter vector at the model's width.
+        lbg, ubg : numpy.ndarray
+            Constraint bounds.
+        w0 : numpy.ndarray
+            Cold initial guess.
+
+        Returns
+        -------
+        nlp_sol : dict
+            The solution of the last converged step (of the first step if none converged).
+        stats : dict
+            Its IPOPT statistics.
+        solve_s : float
+            Wall time of all steps, s.
+        P : numpy.ndarray or None
+            The parameter vector of that solution (None when no step converged).
+        steps : list of dict
+            Per step: ``valve_width_mmHg``, ``return_status``, ``iterations``, ``objective``
+            (the NLP's, in the objective's unit) and ``cpu_s``.
+        """
+        tr = self.transcription
+        nominal = float(dae.p_values[dae.index("p", VALVE_WIDTH_PARAM)])
+
+        def at(width):
+            v = variant_dae(dae, {VALVE_WIDTH_PARAM: width})
+            Pw = P.copy()
+            Pw[tr.ix_p_model] = v.p_values
+            Pw[tr.ix_p_x0] = v.x_rest
+            return Pw
+
+        steps, total = [], 0.0
+
+        def step(S, width, *start):
+            nonlocal total
+            Pw = at(width)
+            sol, stats, dt = self._call(S, tr, Pw, lbg, ubg, *start)
+            total += dt
+            rs = stats.get("return_status", "?")
+            steps.append({"valve_width_mmHg": width, "return_status": rs,
+                          "iterations": int(stats.get("iter_count", 0)), "objective": sol["f"] * tr.J_ref,
+                          "cpu_s": stats["cpu_s"]})
+            self._say(f"  valve-width homotopy: {width:.3g} mmHg: {rs} after {steps[-1]['iterations']} iterations, "
+                      f"NLP objective {steps[-1]['objective']:.6g}")
+            return sol, stats, Pw, rs in _OK
+
+        width = HOMOTOPY_START * nominal
+        sol, stats, Pw, ok = step(self.solver_function(warm=False), width, w0)
+        if not ok:
+            return sol, stats, total, None, steps
+        best = (width, sol, stats, Pw)
+        Sw = self.solver_function(warm=True, max_iter=HOMOTOPY_STEP_MAX_ITER)
+        target, retries = max(width * HOMOTOPY_FACTOR, nominal), 0
+        while best[0] > nominal:
+            b = best[1]
+            sol, stats, Pw, ok = step(Sw, target, b["w"], b["lam_g"], b["lam_x"])
+            if ok:
+                best, retries = (target, sol, stats, Pw), 0
+                target = max(target * HOMOTOPY_FACTOR, nominal)
+            elif retries < HOMOTOPY_RETRIES:
+                retries += 1
+                target = math.sqrt(best[0] * target)
+            else:
+                break
+        return best[1], best[2], total, best[3], steps
 
     def baselines(self, dae, profile) -> tuple[dict, dict]:
         """No suit and standard valve on ``profile``: (summaries, simulations).
@@ -728,25 +835,51 @@ class ProtectionOCP:
 
         lbg, ubg = tr.signal_bounds(st.min_mmHg, active)
         self._say(f"  NLP: {tr.n_w} variables, {tr.n_g} constraints; solving...")
+        homotopy_steps = []
+        iterations, cpu_s = 0, 0.0
+        can_homotopy = dae.fidelity == "beat-averaged" and VALVE_WIDTH_PARAM in dae.p_names
         if warm_start is not None:
             ws = warm_start.nlp_solution if isinstance(warm_start, OptimizationResult) else warm_start
             S = self.solver_function(warm=True)
             nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, ws["w"], ws["lam_g"], ws["lam_x"])
+            iterations, cpu_s = int(stats.get("iter_count", 0)), stats["cpu_s"]
         else:
             w0 = tr.initial_guess(interp(std.x), interp(std.z), u_guess, P)
-            S = self.solver_function(warm=False)
-            nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, w0)
-            if stats.get("return_status") in _BAD_OPTION and self.linear_solver != "mumps":
-                self._say(f"  IPOPT {stats.get('return_status')} with {self.linear_solver}: falling back to MUMPS")
-                self.linear_solver = "mumps"
+            solve_s = 0.0
+            if st.homotopy != "valve-width" or not can_homotopy:
                 S = self.solver_function(warm=False)
                 nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, w0)
+                if stats.get("return_status") in _BAD_OPTION and self.linear_solver != "mumps":
+                    self._say(f"  IPOPT {stats.get('return_status')} with {self.linear_solver}: falling back to MUMPS")
+                    self.linear_solver = "mumps"
+                    S = self.solver_function(warm=False)
+                    nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, w0)
+                iterations, cpu_s = int(stats.get("iter_count", 0)), stats["cpu_s"]
+                rs = stats.get("return_status", "?")
+                if rs not in _OK and rs not in _INFEASIBLE and st.homotopy == "auto" and can_homotopy:
+                    self._say(f"  IPOPT: {rs} after {iterations} iterations: re-solving through the "
+                              "valve-width homotopy")
+                    homotopy_steps.append({"valve_width_mmHg": float(P[tr.ix_p_model][dae.index("p", VALVE_WIDTH_PARAM)]),
+                                           "return_status": rs, "iterations": iterations})
+            if st.homotopy == "valve-width" and can_homotopy or homotopy_steps:
+                nlp_sol, stats, dt_h, P_h, steps = self._valve_homotopy(dae, P, lbg, ubg, w0)
+                homotopy_steps += steps
+                solve_s += dt_h
+                iterations += sum(h["iterations"] for h in steps)
+                cpu_s += sum(h["cpu_s"] for h in steps)
+                if P_h is not None:
+                    P, S = P_h, self.solver_function(warm=True)
         rstat = stats.get("return_status", "?")
+        i_w = dae.index("p", VALVE_WIDTH_PARAM) if VALVE_WIDTH_PARAM in dae.p_names else None
         solver = {"name": "ipopt", "linear_solver": self.linear_solver, "return_status": rstat,
-                  "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
-                  "build_time_s": self.build_s, "solve_time_s": solve_s, "solve_cpu_s": stats["cpu_s"],
+                  "success": bool(stats.get("success", False)), "iterations": iterations,
+                  "build_time_s": self.build_s, "solve_time_s": solve_s, "solve_cpu_s": cpu_s,
                   "warm_start": warm_start is not None, "intervals": st.intervals,
-                  "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g}
+                  "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g,
+                  # the venous valves' opening width of the NLP (the model's unless the
+                  # homotopy stopped short of it); baselines and re-simulations use the model's
+                  "valve_width_mmHg": (VALVE_WIDTH_MMHG if i_w is None else float(P[tr.ix_p_model][i_w])),
+                  "homotopy": [{k: v for k, v in h.items() if k != "cpu_s"} for h in homotopy_steps]}
         self._say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {solve_s:.2f} s")
 
         def realise(wv, trn):

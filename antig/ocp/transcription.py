@@ -146,6 +146,9 @@ class OCPSettings:
         IPOPT's convergence tolerance (``ipopt.tol``).
     max_iter : int
         IPOPT's iteration limit (``ipopt.max_iter``).
+    homotopy : {"auto", "valve-width", "none"}
+        The venous-valve width homotopy of :meth:`antig.ocp.solve.ProtectionOCP.solve`:
+        when a cold solve fails ("auto"), always ("valve-width") or never ("none").
     """
 
     signal: str = "p_eye"
@@ -164,6 +167,7 @@ class OCPSettings:
     intervals: int = 150
     tol: float = 1e-6
     max_iter: int = 1000
+    homotopy: str = "auto"  # "auto" | "valve-width" | "none"
 
 
 @dataclass
