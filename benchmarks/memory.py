@@ -43,7 +43,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.memory", description=__doc__.splitlines()[0])
     ap.add_argument("--intervals", type=int, default=3000)
     ap.add_argument("--iterations", type=int, default=3, help="IPOPT iteration cap")
+    ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                    help="an nlpsol option on top of antig's (e.g. ipopt.mumps_mem_percent=100); repeatable")
     a = ap.parse_args(argv)
+    extra = {}
+    for kv in a.option:
+        k, _, v = kv.partition("=")
+        try:
+            extra[k] = int(v)
+        except ValueError:
+            try:
+                extra[k] = float(v)
+            except ValueError:
+                extra[k] = v
 
     from antig.ocp import solve as solve_mod
     from antig.ocp.solve import ProtectionOCP, load_optimization_problem
@@ -59,7 +71,7 @@ def main(argv=None) -> int:
     threading.Thread(target=watch, daemon=True).start()
 
     def capped(tr, *args, **kw):  # the default solver with an iteration cap
-        kw["options"] = {**(kw.get("options") or {}), "ipopt.max_iter": a.iterations}
+        kw["options"] = {**(kw.get("options") or {}), **extra, "ipopt.max_iter": a.iterations}
         return make_solver(tr, *args, **kw)
 
     solve_mod.make_solver = capped
@@ -85,7 +97,7 @@ def main(argv=None) -> int:
     except _Done:
         pass
     tr = ocp.transcription
-    rec = {"intervals": a.intervals, "iterations": a.iterations, "n_variables": int(tr.n_w),
+    rec = {"intervals": a.intervals, "iterations": a.iterations, "options": extra, "n_variables": int(tr.n_w),
            "n_constraints": int(tr.n_g), "build_s": build_s, "solve_s": first["solve_s"],
            "seconds_per_iteration": first["solve_s"] / a.iterations, "rss_after_build_mb": rss_build,
            "peak_rss_sampled_mb": first["rss"],
