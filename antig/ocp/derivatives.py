@@ -85,7 +85,7 @@ class PointFunctions:
     nr: int
 
 
-def point_functions(stage, u_scale: float, signal_scale: float, e_as_decision: bool) -> PointFunctions:
+def point_functions(stage, u_scale, signal_scale: float, e_as_decision: bool) -> PointFunctions:
     """Build the SX point functions of a :class:`~antig.ocp.transcription.StageModel`.
 
     The point inputs are scaled (x / x_scale, z / z_scale, command / ``u_scale``); the
@@ -98,9 +98,9 @@ def point_functions(stage, u_scale: float, signal_scale: float, e_as_decision: b
     ----------
     stage : StageModel
         The semi-explicit DAE (``stage.f``, ``x_scale``, ``z_scale``, ``alg_scale``).
-    u_scale : float
+    u_scale : float or casadi.DM (nc,)
         Control units per unit of the scaled command (the transcription passes
-        ``U_SCALE_KPA`` = 10 kPa).
+        ``U_SCALE_KPA`` = 10 kPa, or the stage model's ``c_scale``, one per control).
     signal_scale : float
         Signal units per unit of the scaled path signal (the transcription passes
         ``CONSTRAINT_SCALE_MMHG`` = 10 mmHg).
@@ -277,7 +277,8 @@ class StructuredDerivatives:
         self.S_rows = S_rows
 
     def functions(self, w: ca.MX, P: ca.MX, g: ca.MX, f: ca.MX, point_args, point_mu, pf: PointFunctions | None = None,
-                  parallelization: str = "serial", grad_f: ca.MX | None = None) -> dict:
+                  parallelization: str = "serial", grad_f: ca.MX | None = None,
+                  hess_f: ca.MX | None = None) -> dict:
         """nlpsol options ``grad_f``, ``jac_g``, ``hess_lag`` for the NLP (w, P, f, g).
 
         ``point_args`` are the mapped point inputs (V, T, H, E, Pm), expressions of (w, P);
@@ -309,6 +310,9 @@ class StructuredDerivatives:
             The objective's gradient as an expression of w (default: CasADi's gradient of
             ``f``; the transcription passes the explicit ``H_f w + q_f`` of its quadratic
             objective).
+        hess_f : casadi.MX, optional
+            The Hessian of a non-quadratic part of the objective (upper triangle, an
+            expression of w), added to ``Hf`` (scaled by the objective multiplier).
 
         Returns
         -------
@@ -327,6 +331,8 @@ class StructuredDerivatives:
         hmap = pf.hess.map(self.n_pts, parallelization)
         hnz = ca.vec(hmap(V, point_mu(lam_g), Tq, Hq, Eq, Pm))
         H = ca.MX(self.hess_sparsity, ca.mtimes(self.M_H, hnz) + lam_f * self.hf_nz)
+        if hess_f is not None:
+            H = H + lam_f * hess_f
         return {
             "grad_f": ca.Function("nlp_grad_f", [w, P], [f, ca.gradient(f, w) if grad_f is None else grad_f],
                                   ["x", "p"], ["f", "grad_f_x"]),

@@ -192,6 +192,9 @@ class StageModel:
         each step (default: z = z_scale).
     c_weights : numpy.ndarray (nc,) or None
         Weight of each control in the effort (default 1/nc each).
+    c_scale : numpy.ndarray (nc,) or None
+        Control scaling: the decisions are c / c_scale (default ``U_SCALE_KPA`` for every
+        control, the suit commands in kPa).
     x_names, e_names, p_names : list of str
         Names of the states, exogenous inputs and parameters; the NLP parameter names
         are built from them (``p_names``, ``"x0.<state>"``, ``"<e>[k]"``).
@@ -204,6 +207,7 @@ class StageModel:
     alg_scale: float = 10.0
     z_guess: np.ndarray | None = None  # algebraic variables' guess for shooting (default z_scale)
     c_weights: np.ndarray | None = None  # weight of each control in the effort (default 1/nc)
+    c_scale: np.ndarray | None = None  # control scaling (default U_SCALE_KPA each)
     x_names: list[str] = field(default_factory=list)
     e_names: list[str] = field(default_factory=list)
     p_names: list[str] = field(default_factory=list)
@@ -369,8 +373,13 @@ class Transcription:
     info : dict
         Caches and extras: ``"structured"`` (what :meth:`derivative_options` needs; absent
         with multiple shooting), ``"smooth_fun"`` (w -> the smoothness term of the
-        objective), ``"J_ref"`` (circulation problems), the derivative options of each mode
-        used.
+        objective), ``"objective_form"`` (the quadratic objective), ``"objective_extra"``
+        (the nonlinear objective term of :meth:`add_terms`, if any), ``"J_ref"``
+        (circulation problems), the derivative options of each mode used.
+    ix_extra : numpy.ndarray of int
+        The ``extra_decisions`` of :func:`collocate` (appended to w; empty by default).
+    ig_extra : dict of str to numpy.ndarray
+        Rows added by :meth:`add_terms`, by name (appended to g).
     """
 
     stage: StageModel
@@ -419,6 +428,8 @@ class Transcription:
     settings: OCPSettings | None = None
     groups: list[list[str]] | None = None
     info: dict = field(default_factory=dict)
+    ix_extra: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    ig_extra: dict = field(default_factory=dict)
 
     @property
     def n_w(self) -> int:
@@ -430,8 +441,14 @@ class Transcription:
         """Number of NLP constraints."""
         return int(self.lbg.size)
 
+    @property
+    def c_scale(self) -> np.ndarray:
+        """(nc,) scale of each control (``stage.c_scale``, default ``U_SCALE_KPA``)."""
+        nc = self.ix_u.shape[0]
+        return np.full(nc, U_SCALE_KPA) if self.stage.c_scale is None else np.asarray(self.stage.c_scale, dtype=float)
+
     def commands_kPa(self, w: np.ndarray) -> np.ndarray:
-        """(n_groups, N+1) command values, kPa.
+        """(n_groups, N+1) command values, kPa (control units).
 
         Parameters
         ----------
@@ -441,9 +458,10 @@ class Transcription:
         Returns
         -------
         numpy.ndarray (n_groups, N+1)
-            ``w[ix_u] * U_SCALE_KPA``: the commands at ``t_grid``, kPa.
+            ``w[ix_u] * c_scale`` (``U_SCALE_KPA`` by default): the controls at
+            ``t_grid``, kPa for the suit commands.
         """
-        return np.asarray(w).ravel()[self.ix_u] * U_SCALE_KPA
+        return np.asarray(w).ravel()[self.ix_u] * self.c_scale[:, None]
 
     def derivative_options(self, mode: str = "structured", verbose: bool = False) -> dict:
         """nlpsol options that give IPOPT the NLP's exact derivatives.
@@ -483,6 +501,59 @@ class Transcription:
         if key not in self.info:
             self.info[key] = st.options(compile_c=mode == "compiled", verbose=verbose)
         return self.info[key]
+
+    def add_terms(self, rows: dict | None = None, quadratic=None, linear=None, nonlinear: ca.MX | None = None) -> None:
+        """Add problem-specific linear rows and objective terms to the NLP, in place.
+
+        The NLP becomes f + 1/2 w' H w + q' w + ``nonlinear`` subject to the built rows and
+        ``lower <= A w <= upper`` (appended to g, indices in :attr:`ig_extra`), in the
+        scaled decisions w (``nlp["x"]``). The structured derivatives stay exact: the rows
+        join the linear part of the Jacobian, H and q the quadratic objective, and the
+        gradient and Hessian of ``nonlinear`` (CasADi's, meant for a term of a few
+        decisions) are added to the assembled ones. Call it before the first
+        :meth:`derivative_options` (later calls drop the cached options).
+
+        Parameters
+        ----------
+        rows : dict of str to tuple, optional
+            Name -> (A, lower, upper): a sparse matrix (n_rows, n_w) and the row bounds
+            (numbers or arrays of n_rows).
+        quadratic : scipy.sparse matrix (n_w, n_w), optional
+            H, symmetric: the term 1/2 w' H w.
+        linear : numpy.ndarray (n_w,), optional
+            q: the term q' w.
+        nonlinear : casadi.MX, optional
+            A scalar expression of ``nlp["x"]`` (no NLP parameters).
+        """
+        w, P = self.nlp["x"], self.nlp["p"]
+        form = self.info["objective_form"]
+        if quadratic is not None:
+            form.add_matrix(quadratic)
+        if linear is not None:
+            form.add_linear(np.arange(self.n_w), linear)
+        extra = self.info.get("objective_extra")
+        if nonlinear is not None:
+            extra = nonlinear if extra is None else extra + nonlinear
+            self.info["objective_extra"] = extra
+        f = form.expression(w) if extra is None else form.expression(w) + extra
+        g = self.nlp["g"]
+        blocks = []
+        for name, (A, lo, hi) in (rows or {}).items():
+            A = sp.csc_matrix(A)
+            n = A.shape[0]
+            self.ig_extra[name] = self.n_g + np.arange(n)
+            self.lbg = np.concatenate([self.lbg, np.broadcast_to(np.asarray(lo, dtype=float), (n,))])
+            self.ubg = np.concatenate([self.ubg, np.broadcast_to(np.asarray(hi, dtype=float), (n,))])
+            blocks.append(A)
+        if blocks:
+            A_new = sp.vstack(blocks, format="csc")
+            g = ca.vertcat(g, ca.mtimes(_to_casadi(A_new), w))
+        self.nlp = {"x": w, "p": P, "f": f, "g": g}
+        st = self.info.get("structured")
+        if st is not None:
+            st.extend(g, sp.vstack([st.A] + blocks, format="csc") if blocks else st.A, extra)
+        for key in [k for k in self.info if isinstance(k, tuple) and k[0] == "derivative_options"]:
+            del self.info[key]
 
     # -- bounds that change without a rebuild --------------------------------------
     def signal_bounds(self, threshold, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -647,8 +718,9 @@ class Transcription:
                 w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.stage.x_scale
                 if j > 0 and self.ix_z.shape[1] and self.ix_z.shape[2]:
                     w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.stage.z_scale
-        for i in range(self.N + 1):
-            w[self.ix_u[:, i]] = np.clip(np.asarray(u_of_t(self.t_grid[i])), 0, self.c_max) / U_SCALE_KPA
+        for i in range(self.N + 1):  # clipped to the control bounds (default [0, c_max])
+            iu = self.ix_u[:, i]
+            w[iu] = np.clip(np.asarray(u_of_t(self.t_grid[i])) / self.c_scale, self.lbx[iu], self.ubx[iu])
         if self.ix_e is not None and self.profile is not None:
             w[self.ix_e] = self.exogenous(self.profile)[: self.ix_e.shape[0]]
         if self.ix_s is not None:
@@ -834,6 +906,13 @@ class _QuadraticForm:
     def add_linear(self, idx, coef):
         np.add.at(self.q, np.asarray(idx), np.asarray(coef, dtype=float))
 
+    def add_matrix(self, H):
+        """Add 1/2 w' H w for a symmetric sparse H (n, n)."""
+        H = sp.coo_matrix(H)
+        self._r.append(H.row.astype(np.int64))
+        self._c.append(H.col.astype(np.int64))
+        self._v.append(H.data.astype(float))
+
     @staticmethod
     def combine(parts) -> "_QuadraticForm":
         """sum of weight * form over (form, weight) pairs."""
@@ -870,6 +949,13 @@ class _Structured:
         self.w, self.P, self.f, self.g = w, P, f, g
         self.args = (V, TQ, HQ, EQ, PQ)
         self.parallelization = parallelization
+        self.f_extra = None  # a nonlinear objective term (Transcription.add_terms)
+        self._sd = None
+
+    def extend(self, g, A, f_extra):
+        """New constraint expression, its linear part and the nonlinear objective term
+        (rows appended after the built ones: S_rows stay valid)."""
+        self.g, self.A, self.f_extra = g, A, f_extra
         self._sd = None
 
     def options(self, compile_c: bool = False, verbose: bool = False) -> dict:
@@ -883,8 +969,13 @@ class _Structured:
         def mu(lam_g):
             return ca.reshape(lam_g[[int(i) for i in rows]], nr, n_pts)
 
-        return sd.functions(self.w, self.P, self.g, self.f.expression(self.w), self.args, mu, pf,
-                            self.parallelization, grad_f=self.f.gradient(self.w))
+        f, grad_f, hess_f = self.f.expression(self.w), self.f.gradient(self.w), None
+        if self.f_extra is not None:
+            f = f + self.f_extra
+            grad_f = grad_f + ca.gradient(self.f_extra, self.w)
+            hess_f = ca.triu(ca.hessian(self.f_extra, self.w)[0])
+        return sd.functions(self.w, self.P, self.g, f, self.args, mu, pf, self.parallelization,
+                            grad_f=grad_f, hess_f=hess_f)
 
 
 def effort_of(t: np.ndarray, commands_kPa: np.ndarray) -> float:
@@ -915,7 +1006,8 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
               e_bounds: tuple[float, float] = (-np.inf, np.inf), threshold: float = 0.0,
               active: np.ndarray | None = None, elastic_effort_weight: float = 1e-4,
               t_grid: np.ndarray | None = None, shooting: bool = False,
-              parallelization: str = "serial") -> Transcription:
+              parallelization: str = "serial", c_bounds=None, c_rate_bounds=None,
+              effort_weight: float = 1.0, extra_decisions: int = 0) -> Transcription:
     """Radau collocation NLP of a generic :class:`StageModel` (see the module notes).
 
     ``parallelization`` is the ``Function.map`` mode over the collocation points
@@ -971,6 +1063,20 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     parallelization : {"serial", "unroll", "thread", "openmp"}
         ``Function.map`` mode of the point functions and their structured derivatives
         (collocation only; see above).
+    c_bounds : tuple of (float or array_like (nc,)), optional
+        (lower, upper) bounds of each control (control units); default ``(0, c_max)`` for
+        every control. E.g. a G control of the maneuver problems: [min_g, max_g].
+    c_rate_bounds : tuple of (float or array_like (nc,)), optional
+        (lower, upper) bounds of each control's rate (c_{k+1} - c_k) / h_k (control units
+        per second); default ``(-rate_max_per_s, rate_max_per_s)``. The rate rows of a
+        control are scaled by r_ref = max(-lower, upper) (1 if that is not positive).
+    effort_weight : float
+        Weight of the normalised (effort + smoothness) / J_ref in the objective
+        ("effort" and "effort-l1" only; 1 by default).
+    extra_decisions : int
+        Number of extra decisions appended to w (``ix_extra``), unbounded and absent from
+        the objective and constraints until the caller bounds them (``lbx``/``ubx``) and
+        uses them (:meth:`Transcription.add_terms`), e.g. the plateau G of a maneuver.
 
     Returns
     -------
@@ -995,6 +1101,9 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     x_scale = np.asarray(stage.x_scale, dtype=float)
     z_scale = np.asarray(stage.z_scale, dtype=float) if nz else np.zeros(0)
     cw = np.full(nc, 1.0 / nc) if stage.c_weights is None else np.asarray(stage.c_weights, dtype=float)
+    # control scaling: one number (U_SCALE_KPA) unless the stage model gives one per control
+    us = np.full(nc, U_SCALE_KPA) if stage.c_scale is None else np.asarray(stage.c_scale, dtype=float)
+    u_scale = U_SCALE_KPA if stage.c_scale is None else ca.DM(us)
     active = np.ones(N * d, dtype=bool) if active is None else np.asarray(active, dtype=bool)
 
     nw = 0
@@ -1025,6 +1134,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     ix_s = take(N * d) if elastic else None
     ix_S = int(take(1)[0]) if elastic else None
     ix_P = int(take(1)[0]) if (objective == "peak" and not elastic) else None
+    ix_extra = take(int(extra_decisions))
     w_sym = ca.MX.sym("w", nw)
 
     # parameter vector: model p, x0, exogenous samples
@@ -1047,8 +1157,13 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
 
     lbx = np.full(nw, -np.inf)
     ubx = np.full(nw, np.inf)
-    lbx[ix_u.ravel()] = 0.0
-    ubx[ix_u.ravel()] = c_max / U_SCALE_KPA
+    if c_bounds is None and stage.c_scale is None:
+        lbx[ix_u.ravel()] = 0.0
+        ubx[ix_u.ravel()] = c_max / U_SCALE_KPA
+    else:
+        c_lo, c_hi = (np.broadcast_to(np.asarray(b, dtype=float), (nc,)) for b in (c_bounds or (0.0, c_max)))
+        lbx[ix_u] = (c_lo / us)[:, None]
+        ubx[ix_u] = (c_hi / us)[:, None]
     xlb = np.asarray(stage.x_lb, dtype=float) / x_scale
     for k in range(N):
         for j in range(n_node):
@@ -1080,7 +1195,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     n_pts = N * d
     lin = _LinearRows(nw, n_P)
     if shooting:
-        F_int = _interval_function(stage, tau, C, D, U_SCALE_KPA)
+        F_int = _interval_function(stage, tau, C, D, u_scale)
         # stage values V = (X_1..X_d, Z_1..Z_d) (scaled) solved from the collocation
         # equations of the interval, given x_k; guess: x_k held, z at its guess
         V = ca.SX.sym("V", nx * d + nz * d)
@@ -1109,7 +1224,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         y_rows = []  # filled below: the g row of each entry of y
         pf = None
     else:
-        pf = point_functions(stage, U_SCALE_KPA, CONSTRAINT_SCALE_MMHG, e_as_decision)
+        pf = point_functions(stage, u_scale, CONSTRAINT_SCALE_MMHG, e_as_decision)
         nv, nr = pf.nv, pf.nr
         T = _point_inputs(ix_x, ix_z, ix_u, ix_e, tau, nv, nw)
         T_dm = _to_casadi(T)
@@ -1152,12 +1267,16 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     else:
         S_rows[:, nr - 1] = off_sig + np.arange(n_pts)
         y_rows = S_rows.ravel()
-    # rate limit on the control, linear: du_k / (r_ref h_k) within +-rate / r_ref (r_ref the
-    # build-time rate, so the rows are O(1) and a new rate is a change of bounds)
-    r_ref = rate_max_per_s if rate_max_per_s > 0 else 1.0
-    off = lin.block("rate", nc * N, -rate_max_per_s / r_ref, rate_max_per_s / r_ref)
+    # rate limit on the control, linear: du_k / (r_ref h_k) within [lower, upper] / r_ref
+    # (r_ref the build-time rate bound of the control, so the rows are O(1) and a new rate
+    # is a change of bounds)
+    r_lo, r_hi = (np.broadcast_to(np.asarray(b, dtype=float), (nc,)) for b in
+                  ((-rate_max_per_s, rate_max_per_s) if c_rate_bounds is None else c_rate_bounds))
+    r_ref = np.maximum(-r_lo, r_hi)
+    r_ref = np.where(r_ref > 0, r_ref, 1.0)
     ci, kk = np.repeat(np.arange(nc), N), np.tile(np.arange(N), nc)
-    coef = U_SCALE_KPA / (r_ref * hk[kk])
+    off = lin.block("rate", nc * N, (r_lo / r_ref)[ci], (r_hi / r_ref)[ci])
+    coef = us[ci] / (r_ref[ci] * hk[kk])
     lin.add_w(off + np.arange(nc * N), ix_u[ci, kk + 1], coef)
     lin.add_w(off + np.arange(nc * N), ix_u[ci, kk], -coef)
     # objective: explicit quadratic form f = 1/2 w' H_f w + q_f' w (its gradient and
@@ -1171,14 +1290,14 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     wq = hk[kk] * cw[ci]
     quad = _QuadraticForm(nw)
     if objective == "effort-l1":
-        quad.add_linear(ia, wq * U_SCALE_KPA * np.sum(B[1:] * (1 - tau[1:])))
-        quad.add_linear(ib, wq * U_SCALE_KPA * np.sum(B[1:] * tau[1:]))
+        quad.add_linear(ia, wq * us[ci] * np.sum(B[1:] * (1 - tau[1:])))
+        quad.add_linear(ib, wq * us[ci] * np.sum(B[1:] * tau[1:]))
     else:
         m_aa, m_ab, m_bb = (np.sum(B[1:] * v) for v in ((1 - tau[1:]) ** 2, (1 - tau[1:]) * tau[1:], tau[1:] ** 2))
-        quad.add_pairs(ia, ib, wq * U_SCALE_KPA**2 * m_aa, wq * U_SCALE_KPA**2 * m_ab, wq * U_SCALE_KPA**2 * m_bb)
+        quad.add_pairs(ia, ib, wq * us[ci]**2 * m_aa, wq * us[ci]**2 * m_ab, wq * us[ci]**2 * m_bb)
     effort_q = quad.copy()
     smooth_q = _QuadraticForm(nw)
-    c_sm = smoothness * U_SCALE_KPA**2 / hk[kk] / nc
+    c_sm = smoothness * us[ci]**2 / hk[kk] / nc
     smooth_q.add_pairs(ia, ib, c_sm, -c_sm, c_sm)
     J_ref = (c_max if objective == "effort-l1" else c_max**2) * (t_end - t0)
     if elastic:
@@ -1198,7 +1317,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         obj_q = _QuadraticForm.combine([(effort_q, 1e-3 / J_ref), (smooth_q, 1e-3 / J_ref)])
         obj_q.add_linear(np.array([ix_P]), np.array([1.0]))
     else:
-        obj_q = _QuadraticForm.combine([(effort_q, 1.0 / J_ref), (smooth_q, 1.0 / J_ref)])
+        obj_q = _QuadraticForm.combine([(effort_q, effort_weight / J_ref), (smooth_q, effort_weight / J_ref)])
     obj = obj_q.expression(w_sym)
     effort = effort_q.expression(w_sym)
     smooth = smooth_q.expression(w_sym)
@@ -1213,7 +1332,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         lbx=lbx, ubx=ubx, lbg=lin.lbg(), ubg=lin.ubg(), p_names=p_names,
         p_default=P_default, ix_p_model=ix_p_model, ix_p_x0=ix_p_x0, ix_p_e=ix_p_e, elastic=elastic,
         objective=objective, ix_x=ix_x, ix_z=ix_z, ix_u=ix_u, ix_s=ix_s, ix_S=ix_S, ix_P=ix_P,
-        ix_e=ix_e, ig_dyn=ig.get("dyn", np.zeros(0, dtype=int)), ig_cont=ig["cont"], ig_x0=ig["x0"],
+        ix_e=ix_e, ix_extra=ix_extra, ig_dyn=ig.get("dyn", np.zeros(0, dtype=int)), ig_cont=ig["cont"], ig_x0=ig["x0"],
         ig_sig=ig["sig"], ig_rate=ig["rate"], ig_elastic=ig.get("elastic"), ig_peak=ig.get("peak"), E=E,
         effort_fun=ca.Function("effort", [w_sym], [effort]),
         signal_fun=ca.Function("signal", [w_sym, P_sym], [sig_all]),
@@ -1221,6 +1340,7 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     )
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [smooth])
     tr.info["shooting"] = bool(shooting)
+    tr.info["objective_form"] = obj_q  # the quadratic objective (Transcription.add_terms extends it)
     if pf is not None:
         tr.info["structured"] = _Structured(pf, T, S_rows, A, w_sym, P_sym, obj_q, g, Vall, TQ, HQ, EQ, PQ,
                                             parallelization)
@@ -1275,13 +1395,31 @@ def mesh(t0: float, t_end: float, N: int, breakpoints=()) -> np.ndarray:
     return out
 
 
+class _SymbolicG:
+    """Stands in for a GProfile inside :func:`antig.simulate.input_expressions`: G = a symbol."""
+
+    def __init__(self, gz):
+        self.gz = gz
+
+    def __call__(self, t):
+        return self.gz
+
+
 def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[list[str]],
-                      g_as_decision: bool = False) -> StageModel:
+                      g_as_decision: bool = False, g_control: bool = False, suit="none") -> StageModel:
     """The beat-averaged circulation DAE as a :class:`StageModel`.
 
     Controls: one suit command (kPa) per bladder group; exogenous: ``[gz, pbg]`` (G, mmHg),
     or ``[gz]`` with pressure breathing following its G law when G is a decision;
     parameters ``dae.p``; path signal ``dae.outputs[settings.signal]``.
+
+    With ``g_control`` (the maneuver-limit problems, :mod:`antig.ocp.maneuver`) G is the
+    LAST control instead (piecewise linear on the control grid like the commands; the
+    controls are the groups' commands, then G) and there are no exogenous inputs; every
+    input that depends on G (the given ``suit``'s law, e.g. the standard G-valve, and
+    pressure breathing when ``settings.pressure_breathing``) follows it through
+    :func:`antig.simulate.input_expressions`, the input law of ``antig simulate``; the
+    bladders of ``groups`` (possibly none) take their command from the controls.
 
     Parameters
     ----------
@@ -1293,13 +1431,19 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
         The bladders driven by each control (every bladder of the DAE in one group).
     g_as_decision : bool
         G is a decision (exogenous ``[gz]``) rather than a parameter (``[gz, pbg]``).
+    g_control : bool
+        G is the last control (see above); ``g_as_decision`` is then ignored.
+    suit : {"none", "standard"} or SuitSchedule
+        With ``g_control``: the law of the bladders outside ``groups`` (a function of t and
+        G); ignored otherwise.
 
     Returns
     -------
     StageModel
         Scaled by ``dae.x_nominal`` and ``dae.z_nominal`` (algebraic residuals by 10); the
         volume states ``V_*`` bounded below by 1e-3 mL; control weights the groups'
-        shares of the bladders; ``z_guess`` the resting algebraic state (``dae.z_rest``).
+        shares of the bladders (0 for a G control: it has no effort); ``z_guess`` the
+        resting algebraic state (``dae.z_rest``).
 
     Raises
     ------
@@ -1310,37 +1454,52 @@ def circulation_stage(dae: CirculationDAE, settings: OCPSettings, groups: list[l
     if settings.signal not in dae.outputs:
         raise ValueError(f"unknown constraint signal {settings.signal!r}")
     ng = len(groups)
-    c = ca.SX.sym("c", ng)
-    e = ca.SX.sym("e", 1 if g_as_decision else 2)
-    gz = e[0]
-    if g_as_decision:
-        pbg = suit_laws.pressure_breathing(dae.spec.suit, gz) if settings.pressure_breathing else ca.SX(0)
-    else:
-        pbg = e[1]
     group_of = {b: i for i, grp in enumerate(groups) for b in grp}
-    u = []
-    for name in dae.u_names:
-        if name == "gz":
-            u.append(gz)
-        elif name == "pbg":
-            u.append(pbg)
-        elif name.startswith("suit_cmd_"):
-            u.append(units.convert(c[group_of[name[len("suit_cmd_"):]]], "kPa", "mmHg"))
+    if g_control:
+        other = [n for n in dae.u_names if n not in ("gz", "pbg") and not n.startswith("suit_cmd_")]
+        if other:
+            raise ValueError(f"input {other[0]!r} of the DAE has no role in the optimisation")
+        c = ca.SX.sym("c", ng + 1)
+        e = ca.SX.sym("e", 0)
+        u = ca.vertsplit(input_expressions(dae, _SymbolicG(c[ng]), suit, settings.pressure_breathing))
+        for b, i in group_of.items():
+            u[dae.index("u", f"suit_cmd_{b}")] = units.convert(c[i], "kPa", "mmHg")
+    else:
+        c = ca.SX.sym("c", ng)
+        e = ca.SX.sym("e", 1 if g_as_decision else 2)
+        gz = e[0]
+        if g_as_decision:
+            pbg = suit_laws.pressure_breathing(dae.spec.suit, gz) if settings.pressure_breathing else ca.SX(0)
         else:
-            raise ValueError(f"input {name!r} of the DAE has no role in the optimisation")
+            pbg = e[1]
+        u = []
+        for name in dae.u_names:
+            if name == "gz":
+                u.append(gz)
+            elif name == "pbg":
+                u.append(pbg)
+            elif name.startswith("suit_cmd_"):
+                u.append(units.convert(c[group_of[name[len("suit_cmd_"):]]], "kPa", "mmHg"))
+            else:
+                raise ValueError(f"input {name!r} of the DAE has no role in the optimisation")
     fd = ca.Function("dae", [dae.t, dae.x, dae.z, dae.u, dae.p],
                      [dae.ode, dae.alg, dae.outputs[settings.signal]])
     ode, alg, sig = fd(dae.t, dae.x, dae.z, ca.vertcat(*u), dae.p)
     f = ca.Function("stage", [dae.t, dae.x, dae.z, c, e, dae.p], [ode, alg, sig])
     n_bl = sum(len(g) for g in groups)
+    c_weights = np.array([len(g) / n_bl for g in groups])
+    c_scale = None
+    if g_control:  # G has no effort, and is not scaled (G ~ 1-10)
+        c_weights = np.append(c_weights, 0.0)
+        c_scale = np.append(np.full(ng, U_SCALE_KPA), 1.0)
     x_lb = np.array([1e-3 if n.startswith("V_") else -np.inf for n in dae.x_names])
     return StageModel(
         f=f, x_scale=np.asarray(dae.x_nominal, dtype=float),
         z_scale=np.asarray(dae.z_nominal, dtype=float) if dae.z.numel() else np.zeros(0),
         x_lb=x_lb,
         alg_scale=10.0, z_guess=None if dae.z_rest is None else np.asarray(dae.z_rest, dtype=float),
-        c_weights=np.array([len(g) / n_bl for g in groups]),
-        x_names=list(dae.x_names), e_names=["gz"] if g_as_decision else ["gz", "pbg"],
+        c_weights=c_weights, c_scale=c_scale,
+        x_names=list(dae.x_names), e_names=[] if g_control else (["gz"] if g_as_decision else ["gz", "pbg"]),
         p_names=list(dae.p_names),
     )
 
