@@ -1,4 +1,4 @@
-"""Maneuver limits ([maneuver]): schema, G-as-decision transcription, the shipped problems."""
+"""Maneuver limits ([maneuver]): schema, G-as-decision transcription, its derivatives, the shipped problems."""
 
 import json
 from pathlib import Path
@@ -181,6 +181,64 @@ def test_toy_time_above(tmp_path):
     assert res.maneuver["time_above_s"] == pytest.approx(3.0, abs=0.1)
     assert res.objective == pytest.approx(3.0, abs=0.1)  # the smooth count of seconds
     assert res.maneuver["max_onset_g_per_s"] <= 1.0 + 1e-6
+
+
+# ------------------------------------- structured derivatives of the maneuver NLPs
+DERIV_VARIANTS = {
+    "integral": {},
+    "time-above": {'kind = "integral"': 'kind = "time-above"\nlevel_g = 2.0\nsmooth_g = 0.05',
+                   "smoothness = 0.0": "smoothness = 0.01"},
+    "plateau": {'kind = "integral"': 'kind = "plateau"\nhold_from_s = 2.0\nhold_to_s = 4.0',
+                "smoothness = 0.0": "smoothness = 0.01"},
+    "co-optimise": {'[suit]\nschedule = "standard"': '[suit]\nschedule = "optimize"\nmax_psi = 10.0',
+                    "smoothness = 0.0": 'smoothness = 0.0\nsuit = "co-optimise"'},
+}
+
+
+@pytest.mark.parametrize("variant", list(DERIV_VARIANTS))
+def test_structured_derivatives_exact(tmp_path, dae, variant):
+    # the maneuver's objective terms and rows (Transcription.add_terms) keep collocate's
+    # structured derivatives exact: they agree with CasADi's automatic derivatives of the
+    # same NLP graph to rounding (as tests/test_derivatives.py), at a random point with G
+    # near level_g (where the logistic step of time-above curves), also for the objective
+    # alone (lam_g = 0)
+    import casadi as ca
+    import scipy.sparse as sp
+
+    from antig.ocp.maneuver import build_maneuver_transcription
+
+    text = TOY
+    for old, new in DERIV_VARIANTS[variant].items():
+        text = text.replace(old, new)
+    p = tmp_path / "toy.toml"
+    p.write_text(text)
+    op = load_optimization_problem(p)
+    mt = build_maneuver_transcription(dae, op.settings, op.maneuver, op.problem.suit, 0.0, op.problem.t_end_s)
+    tr = mt.tr
+    rng = np.random.default_rng(0)
+    w = np.minimum(np.maximum(rng.uniform(0.6, 1.4, tr.n_w), tr.lbx), tr.ubx)
+    w[mt.ix_g[1:]] = (2.0 + 0.05 * rng.normal(size=mt.ix_g.size - 1)) / tr.c_scale[-1]
+    P = tr.p_default
+    x, pp = tr.nlp["x"], tr.nlp["p"]
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", tr.n_g)
+    L = lf * tr.nlp["f"] + ca.dot(lg, tr.nlp["g"])
+    auto = ca.Function("auto", [x, pp, lf, lg], [tr.nlp["g"], ca.jacobian(tr.nlp["g"], x),
+                                                 ca.triu(ca.hessian(L, x)[0]), ca.gradient(tr.nlp["f"], x)])
+    o = tr.derivative_options("structured")
+    for lam_g in (rng.normal(size=tr.n_g), np.zeros(tr.n_g)):
+        g_a, J_a, H_a, gf_a = auto(w, P, 0.7, lam_g)
+        g_s, J_s = o["jac_g"](w, P)
+        H_s = sp.csc_matrix(o["hess_lag"](w, P, 0.7, lam_g).sparse())
+        gf_s = np.array(o["grad_f"](w, P)[1]).ravel()
+        J_a, H_a, J_s = sp.csc_matrix(J_a.sparse()), sp.csc_matrix(H_a.sparse()), sp.csc_matrix(J_s.sparse())
+        g_a, gf_a = np.array(g_a).ravel(), np.array(gf_a).ravel()
+        assert np.max(np.abs(np.array(g_s).ravel() - g_a)) <= 1e-10 * np.max(np.abs(g_a))
+        assert abs(J_s - J_a).max() <= 1e-10 * abs(J_a).max()
+        assert abs(H_s - H_a).max() <= 1e-10 * max(abs(H_a).max(), 1e-300)
+        assert np.max(np.abs(gf_s - gf_a)) <= 1e-10 * max(np.max(np.abs(gf_a)), 1.0)
+        assert sp.tril(H_s, -1).nnz == 0
+    if variant == "time-above":  # the objective's own Hessian is there (and nonzero)
+        assert abs(H_a).max() > 1.0
 
 
 # ------------------------------------------------------ the shipped problems (slow)

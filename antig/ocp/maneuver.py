@@ -26,49 +26,66 @@ in the names)::
 The ``[profile]`` is the initial guess (and fixes the horizon start); the horizon ends
 at ``[simulation] t_end_s``.
 
-Transcription (:func:`build_maneuver_transcription`): the Radau degree-3 collocation of
-:mod:`antig.ocp.transcription` with G(t) piecewise linear on the control grid (N + 1
-knot values, decisions), so the rate limits are linear constraints on knot differences
-and hold exactly for the re-simulated profile too (the re-simulated :class:`GProfile` is
+Transcription (:func:`build_maneuver_transcription`): the ONE collocation builder of the
+package, :func:`antig.ocp.transcription.collocate` (Radau degree 3, interval ends shared
+with the next interval's start, structured exact derivatives), applied to
+:func:`~antig.ocp.transcription.circulation_stage` with G as its last CONTROL: G(t) is
+piecewise linear on the (uniform) control grid like the suit commands, N + 1 knot values
+(decisions, in G, unscaled), bounded by [min_g, max_g], with the asymmetric rate limits
+``-max_offset <= (G_{k+1} - G_k)/h <= max_onset`` as collocate's per-control rate rows, so
+they hold exactly for the re-simulated profile too (the re-simulated :class:`GProfile` is
 the corner-smoothed interpolant of the knots: a positive-kernel convolution, whose slope
-stays between the neighbouring knot slopes). The inputs that depend on G (the standard
-G-valve, pressure breathing) follow the decision G through
-:func:`antig.simulate.input_expressions`. Objectives (maximised; IPOPT minimises the
-negative, scaled to O(1)):
+stays between the neighbouring knot slopes); the first knot is fixed at start_g (and the
+last at end_g) by its bounds. The inputs that depend on G (the standard G-valve, pressure
+breathing) follow the decision G through :func:`antig.simulate.input_expressions`. With
+``suit = "co-optimise"`` the suit commands are the other controls (bounds and rate limit
+of ``[suit]``), with the effort term below; with ``suit = "given"`` G is the only control.
+This module adds, through :meth:`~antig.ocp.transcription.Transcription.add_terms` (which
+keeps the structured derivatives exact), the objective and the plateau rows. Objectives
+(maximised; IPOPT minimises the negative, scaled to O(1)):
 
-* ``integral``: the integral of G over the horizon, G s (exact: trapezoid of the knots);
+* ``integral``: the integral of G over the horizon, G s (exact: trapezoid of the knots; a
+  linear term);
 * ``time-above``: the integral of the logistic step ``sigma((G - level_g)/smooth_g)``, s
-  (Radau quadrature); the EXACT time with G > level_g is measured on the re-simulated
-  profile and reported beside it;
-* ``plateau``: a scalar P with G = P at every knot in [hold_from_s, hold_to_s]; G is free
-  (within bounds and rate limits) outside the window.
+  (Radau quadrature at the collocation points, G interpolated linearly as the stage model
+  sees it; the one nonlinear term); the EXACT time with G > level_g is measured on the
+  re-simulated profile and reported beside it;
+* ``plateau``: a scalar P (collocate's one extra decision) with G = P at every knot in
+  [hold_from_s, hold_to_s] (linear rows); G is free (within bounds and rate limits)
+  outside the window;
+
+plus ``smoothness`` times the mean of (dG/dt / max_onset)^2 over the intervals (a
+quadratic form) and, for a co-optimised suit, collocate's effort term with weight
+:data:`COOPT_EFFORT_WEIGHT` (relative to max_kPa^2 T; no command smoothness). IPOPT's
+options are :func:`antig.ocp.transcription.make_solver`'s; the derivatives are the
+``[solver] derivatives`` mode (structured by default).
 
 Re-simulation and back-off as :func:`antig.ocp.solve.solve_problem`: the optimal G(t)
 (and co-optimised suit) is re-simulated at 0.01 s; when the re-simulated margin falls
-more than 0.5 mmHg short, the threshold is raised by the shortfall and the NLP re-solved
-from the previous optimum (at most 3 times).
+more than 0.5 mmHg short, the threshold (the bounds of the path rows, no rebuild) is
+raised by the shortfall and the NLP re-solved from the previous optimum (at most 3 times).
 
-This module is the only place that knows about maneuvers; :mod:`antig.ocp.solve` hands
-problems with a ``[maneuver]`` section to :func:`read_maneuver` and
-:func:`solve_maneuver`.
+This module is the only place that knows about maneuvers (the transcription only offers
+G as a control); :mod:`antig.ocp.solve` hands problems with a ``[maneuver]`` section to
+:func:`read_maneuver` and :func:`solve_maneuver`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 
-from .. import units
 from ..model.dae import CirculationDAE, build_dae
 from ..problem import ProblemFileError
 from ..profiles import GProfile
-from ..simulate import SimulationResult, SuitSchedule, input_expressions, simulate
-from .transcription import (CONSTRAINT_SCALE_MMHG, DEGREE, U_SCALE_KPA, OCPSettings, effort_of, linear_solver,
-                            radau_matrices)
+from ..simulate import SuitSchedule, simulate
+from .transcription import (DEGREE, OCPSettings, Transcription, circulation_stage, collocate,
+                            effort_of, linear_solver, make_solver, radau_matrices)
 
 __all__ = ["ManeuverSettings", "ManeuverTranscription", "read_maneuver", "build_maneuver_transcription",
            "solve_maneuver", "maneuver_summary", "KINDS", "SUIT_MODES", "time_above_s"]
@@ -221,16 +238,6 @@ def read_maneuver(path, table, suit_schedule, constraint: dict) -> ManeuverSetti
                             smoothness=smoothness)
 
 
-class _SymbolicG:
-    """Stands in for a GProfile inside :func:`antig.simulate.input_expressions`: G = a symbol."""
-
-    def __init__(self, gz):
-        self.gz = gz
-
-    def __call__(self, t):
-        return self.gz
-
-
 def time_above_s(t, gz, level_g: float) -> float:
     """Exact time (s) with G > level_g of a sampled profile (linear between samples).
 
@@ -260,78 +267,47 @@ def time_above_s(t, gz, level_g: float) -> float:
 
 @dataclass
 class ManeuverTranscription:
-    """The maneuver NLP and how to read its solution (indices into the decision vector).
+    """A maneuver NLP: the :func:`~antig.ocp.transcription.collocate` Transcription with G
+    as its last control, and what the maneuver adds to it.
 
     Attributes
     ----------
-    N : int
-        Number of intervals.
-    h : float
-        Interval length, s.
-    t_grid : numpy.ndarray
-        The N + 1 knot times (interval boundaries), s.
-    t_colloc : numpy.ndarray
-        The N * d collocation times, s.
+    tr : Transcription
+        The collocation NLP (``tr.nlp``, bounds, index maps; ``tr.settings`` and
+        ``tr.groups`` set): controls the co-optimised suit commands (one per group, kPa),
+        then G; no exogenous inputs.
+    ix_g : numpy.ndarray
+        Indices of the N + 1 G knots in w (``tr.ix_u[-1]``, in G: the stage model does not
+        scale its G control).
+    ix_P : int or None
+        Index of the plateau G (an extra decision, in G).
+    hold_knots : numpy.ndarray
+        Knot indices inside the plateau window (empty for the other kinds).
     active : numpy.ndarray
         Boolean mask of the collocation points where the path constraint holds.
-    groups : list of list of str
-        Bladder groups with one co-optimised command each (empty for a given suit).
-    nlp : dict
-        ``{"x": w, "f": f, "g": g}`` (MX), for ``casadi.nlpsol``.
-    lbx, ubx, lbg, ubg : numpy.ndarray
-        Bounds of the decisions and constraints (scaled units).
-    ix_x, ix_z : numpy.ndarray
-        Indices of the scaled states, shape (N, d + 1, nx), and algebraic variables,
-        shape (N, d, nz), in w.
-    ix_g : numpy.ndarray
-        Indices of the N + 1 G knots (in G, unscaled).
-    ix_u : numpy.ndarray or None
-        Indices of the co-optimised commands, shape (n_groups, N + 1), scaled by
-        ``U_SCALE_KPA``.
-    ix_P : int or None
-        Index of the plateau G.
-    x_scale, z_scale : numpy.ndarray
-        Scales of the states and algebraic variables (model units).
     obj_ref : float
         Scale of the maximised quantity (G s, s or G).
-    signal_fun : casadi.Function
-        w -> the path signal at the collocation points, mmHg.
     main_fun : casadi.Function
         w -> the maximised quantity (G s, s or G).
-    hold_knots : numpy.ndarray
-        Knot indices inside the plateau window.
-    build_s : float
-        Build time, s.
     """
 
-    N: int
-    h: float
-    t_grid: np.ndarray
-    t_colloc: np.ndarray
+    tr: Transcription
+    ix_g: np.ndarray
+    ix_P: int | None
+    hold_knots: np.ndarray
     active: np.ndarray
-    groups: list[list[str]]
-    nlp: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    ix_x: np.ndarray
-    ix_z: np.ndarray
-    ix_g: np.ndarray  # (N+1,) G knots
-    ix_u: np.ndarray | None  # (n_groups, N+1) co-optimised commands (scaled by U_SCALE_KPA)
-    ix_P: int | None  # plateau G
-    x_scale: np.ndarray
-    z_scale: np.ndarray
     obj_ref: float
-    signal_fun: ca.Function
-    main_fun: ca.Function  # w -> the maximised quantity (G s, s or G)
-    hold_knots: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # plateau knots
-    build_s: float = 0.0
+    main_fun: ca.Function
 
     @property
-    def n_w(self) -> int:
-        """Number of decisions."""
-        return int(self.lbx.size)
+    def t_grid(self) -> np.ndarray:
+        """The N + 1 knot times (interval boundaries), s."""
+        return self.tr.t_grid
+
+    @property
+    def groups(self) -> list[list[str]]:
+        """Bladder groups with one co-optimised command each (empty for a given suit)."""
+        return self.tr.groups
 
     def g_knots(self, w) -> np.ndarray:
         """G at the N + 1 knots.
@@ -339,14 +315,14 @@ class ManeuverTranscription:
         Parameters
         ----------
         w : array_like
-            A decision vector, length :attr:`n_w`.
+            A decision vector, length ``tr.n_w``.
 
         Returns
         -------
         numpy.ndarray
-            Shape ``(N + 1,)``, G (a copy).
+            Shape ``(N + 1,)``, G.
         """
-        return np.asarray(w)[self.ix_g].copy()
+        return np.asarray(w).ravel()[self.ix_g] * self.tr.c_scale[-1]
 
     def commands_kPa(self, w) -> np.ndarray | None:
         """Co-optimised commands (n_groups, N+1), kPa; None for a given suit.
@@ -354,14 +330,14 @@ class ManeuverTranscription:
         Parameters
         ----------
         w : array_like
-            A decision vector, length :attr:`n_w`.
+            A decision vector, length ``tr.n_w``.
 
         Returns
         -------
         numpy.ndarray or None
             Shape ``(n_groups, N + 1)``, kPa, at :attr:`t_grid`.
         """
-        return None if self.ix_u is None else np.asarray(w)[self.ix_u] * U_SCALE_KPA
+        return self.tr.commands_kPa(w)[:-1] if self.groups else None
 
     def initial_guess(self, x_of_t, z_of_t, g_of_t, u_of_t=None) -> np.ndarray:
         """Decision vector from trajectories (callables of t; u in kPa, per group).
@@ -373,35 +349,37 @@ class ManeuverTranscription:
         g_of_t : callable
             t (s) -> G.
         u_of_t : callable, optional
-            t (s) -> commands per group, kPa (co-optimised suit only).
+            t (s) -> commands per group, kPa (co-optimised suit only; default 0).
 
         Returns
         -------
         numpy.ndarray
-            Shape ``(n_w,)``, scaled, clipped to the bounds; a plateau starts at the lowest
-            guessed G in its window.
+            Shape ``(tr.n_w,)``, scaled, clipped to the bounds
+            (:meth:`Transcription.initial_guess`); a plateau starts at the lowest guessed G
+            in its window.
         """
-        w = np.zeros(self.n_w)
-        tau = np.concatenate([[0.0], ca.collocation_points(DEGREE, "radau")])
-        for k in range(self.N):
-            for j in range(DEGREE + 1):
-                t = self.t_grid[k] + tau[j] * self.h
-                w[self.ix_x[k, j]] = np.asarray(x_of_t(t)) / self.x_scale
-                if j > 0 and self.ix_z.shape[2]:
-                    w[self.ix_z[k, j - 1]] = np.asarray(z_of_t(t)) / self.z_scale
-        w[self.ix_g] = [g_of_t(t) for t in self.t_grid]
-        if self.ix_u is not None and u_of_t is not None:
-            for i in range(self.N + 1):
-                w[self.ix_u[:, i]] = np.asarray(u_of_t(self.t_grid[i])) / U_SCALE_KPA
+        ng = len(self.groups)
+
+        def c_of_t(t):
+            u = np.asarray(u_of_t(t), dtype=float) if (ng and u_of_t is not None) else np.zeros(ng)
+            return np.append(u, g_of_t(t))
+
+        w = self.tr.initial_guess(x_of_t, z_of_t, c_of_t)
         if self.ix_P is not None:  # the plateau guess: the lowest guess G in the window
-            w[self.ix_P] = float(np.min(w[self.ix_g][self.hold_knots]))
-            w[self.ix_g[self.hold_knots]] = w[self.ix_P]
-        return np.clip(w, self.lbx, self.ubx)
+            w[self.ix_P] = float(np.min(self.g_knots(w)[self.hold_knots]))
+            w[self.ix_g[self.hold_knots]] = w[self.ix_P] / self.tr.c_scale[-1]
+        return np.clip(w, self.tr.lbx, self.tr.ubx)
 
 
 def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: ManeuverSettings, suit,
                                  t0: float, t_end: float) -> ManeuverTranscription:
     """Collocation NLP with G(t) (and, for ``suit = "co-optimise"``, the suit) as decisions.
+
+    The stage model is :func:`~antig.ocp.transcription.circulation_stage` with G as its
+    last control; :func:`~antig.ocp.transcription.collocate` transcribes it on a uniform
+    grid with the G bounds and the asymmetric rate limits as per-control bounds; this
+    function fixes the first (and last) G knot, adds the plateau rows and the maneuver's
+    objective (:meth:`Transcription.add_terms`). See the module notes.
 
     Parameters
     ----------
@@ -426,7 +404,6 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
         For a constraint signal that is not an output of ``dae``, a co-optimised suit on a
         model without bladders, or a plateau window holding fewer than 2 knots.
     """
-    started = time.perf_counter()
     if st.signal not in dae.outputs:
         raise ValueError(f"unknown constraint signal {st.signal!r}")
     coopt = man.suit == "co-optimise"
@@ -435,181 +412,75 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
         raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
     groups = ([bladders] if st.bladders == "shared" else [[b] for b in bladders]) if coopt else []
     ng = len(groups)
+    stage = circulation_stage(dae, st, groups, g_control=True, suit="none" if coopt else suit)
     N, d = int(st.intervals), DEGREE
-    h = (t_end - t0) / N
-    tau, C, D, B = radau_matrices(d)
-    nx, nz = dae.x.numel(), dae.z.numel()
-    x_scale = np.asarray(dae.x_nominal, dtype=float).copy()
-    z_scale = np.asarray(dae.z_nominal, dtype=float).copy() if nz else np.zeros(0)
-    t_grid = t0 + h * np.arange(N + 1)
-    t_col = np.array([t_grid[k] + tau[j] * h for k in range(N) for j in range(1, d + 1)])
+    T = t_end - t0
+    t_grid = t0 + T / N * np.arange(N + 1)  # uniform (as collocate's default)
+    tau, _, _, B = radau_matrices(d)
+    hk = np.diff(t_grid)
+    t_col = np.array([t_grid[k] + tau[j] * hk[k] for k in range(N) for j in range(1, d + 1)])
     active = np.ones(t_col.size, dtype=bool)
     if st.from_s is not None:
         active &= t_col >= st.from_s - 1e-12
-
-    # inputs as a function of (t, G, commands): one place (antig.simulate.input_expressions)
-    gz_s = ca.SX.sym("gz")
-    cmd_s = ca.SX.sym("cmd_kPa", ng)
-    u_expr = input_expressions(dae, _SymbolicG(gz_s), "none" if coopt else suit, st.pressure_breathing)
-    if coopt:
-        u_list = [u_expr[i] for i in range(u_expr.numel())]
-        for i, grp in enumerate(groups):
-            for b in grp:
-                u_list[dae.index("u", f"suit_cmd_{b}")] = units.convert(cmd_s[i], "kPa", "mmHg")
-        u_expr = ca.vertcat(*u_list)
-    u_fun = ca.Function("u_of", [dae.t, gz_s, cmd_s], [u_expr])
-    f = ca.Function("f", [dae.t, dae.x, dae.z, dae.u, dae.p], [dae.ode, dae.alg, dae.outputs[st.signal]])
-
-    nw = 0
-
-    def take(n):
-        nonlocal nw
-        idx = np.arange(nw, nw + n)
-        nw += n
-        return idx
-
-    ix_x = np.zeros((N, d + 1, nx), dtype=int)
-    ix_z = np.zeros((N, d, nz), dtype=int)
-    for k in range(N):
-        for j in range(d + 1):
-            ix_x[k, j] = take(nx)
-        for j in range(d):
-            ix_z[k, j] = take(nz)
-    ix_g = take(N + 1)
-    ix_u = take(ng * (N + 1)).reshape(ng, N + 1) if coopt else None
-    ix_P = int(take(1)[0]) if man.kind == "plateau" else None
-    w_sym = ca.MX.sym("w", nw)
-
-    def W(idx):
-        return w_sym[[int(i) for i in np.atleast_1d(idx)]]
-
-    lbx = np.full(nw, -np.inf)
-    ubx = np.full(nw, np.inf)
-    vol = np.array([n.startswith("V_") for n in dae.x_names])
-    for k in range(N):
-        for j in range(d + 1):
-            lbx[ix_x[k, j][vol]] = 1e-3
-    lbx[ix_x[0, 0]] = ubx[ix_x[0, 0]] = np.asarray(dae.x_rest) / x_scale
-    lbx[ix_g], ubx[ix_g] = man.min_g, man.max_g
-    lbx[ix_g[0]] = ubx[ix_g[0]] = man.start_g
+    plateau = man.kind == "plateau"
+    rate = st.rate_limit_kPa_per_s
+    # the suit's effort enters with weight COOPT_EFFORT_WEIGHT / (max_kPa^2 T) (G's weight
+    # in it is 0); no command smoothness
+    tr = collocate(stage, t0, t_end, N, p_default=dae.p_values, x0_default=np.asarray(dae.x_rest),
+                   e_default=np.zeros((0, N * d)), c_max=st.max_kPa, rate_max_per_s=rate,
+                   objective="effort", smoothness=0.0, effort_weight=COOPT_EFFORT_WEIGHT,
+                   c_bounds=([0.0] * ng + [man.min_g], [st.max_kPa] * ng + [man.max_g]),
+                   c_rate_bounds=([-rate] * ng + [-man.max_offset_g_per_s], [rate] * ng + [man.max_onset_g_per_s]),
+                   threshold=st.min_mmHg, active=active, t_grid=t_grid, extra_decisions=1 if plateau else 0)
+    tr.dae, tr.settings, tr.groups = dae, st, groups
+    ix_g, gs = tr.ix_u[ng], float(tr.c_scale[ng])  # G knots; G = gs w (gs = 1: G in G)
+    tr.lbx[ix_g[0]] = tr.ubx[ix_g[0]] = man.start_g / gs
     if man.end_g is not None:
-        lbx[ix_g[-1]] = ubx[ix_g[-1]] = man.end_g
-    if coopt:
-        lbx[ix_u.ravel()] = 0.0
-        ubx[ix_u.ravel()] = st.max_kPa / U_SCALE_KPA
-    if ix_P is not None:
-        lbx[ix_P], ubx[ix_P] = man.min_g, man.max_g
-
-    # one interval as an SX function, mapped over the N intervals
-    Xs = ca.SX.sym("X", nx, d + 1)
-    Zs = ca.SX.sym("Z", nz, d)
-    ga, gb = ca.SX.sym("ga"), ca.SX.sym("gb")
-    ua, ub = ca.SX.sym("ua", ng), ca.SX.sym("ub", ng)
-    tc = ca.SX.sym("tc", d)
-    Xk = [Xs[:, j] * x_scale for j in range(d + 1)]
-    res, sigs, above, eff = [], [], 0, 0
-    for j in range(1, d + 1):
-        g_j = ga + tau[j] * (gb - ga)
-        u_j = (ua + tau[j] * (ub - ua)) * U_SCALE_KPA
-        zk = Zs[:, j - 1] * z_scale if nz else ca.SX(0, 1)
-        ode, alg, sig = f(tc[j - 1], Xk[j], zk, u_fun(tc[j - 1], g_j, u_j), dae.p_values)
-        xp = sum(C[r, j] * Xk[r] for r in range(d + 1))
-        res.append((h * ode - xp) / x_scale)
-        if nz:
-            res.append(alg / 10.0)  # mmHg residuals
-        sigs.append(sig)
-        if man.kind == "time-above":
-            above = above + h * B[j] * 0.5 * (1 + ca.tanh((g_j - man.level_g) / (2 * man.smooth_g)))  # logistic
-        if coopt:
-            eff = eff + h * B[j] * sum(len(grp) * u_j[i] ** 2 for i, grp in enumerate(groups)) / len(bladders)
-    x_end = sum(D[r] * Xk[r] for r in range(d + 1)) / x_scale
-    F_int = ca.Function("interval", [Xs, Zs, ga, gb, ua, ub, tc],
-                        [ca.vertcat(*res), x_end, ca.vertcat(*sigs), above, eff])
-    F_map = F_int.map(N, "serial")
-    Xall = ca.horzcat(*[W(ix_x[k, j]) for k in range(N) for j in range(d + 1)])
-    Zall = ca.horzcat(*[W(ix_z[k, j]) for k in range(N) for j in range(d)]) if nz else ca.MX(0, N * d)
-    G = W(ix_g)
-    GA, GB = G[:N].T, G[1:].T
-    if coopt:
-        UA = ca.horzcat(*[W(ix_u[:, k]) for k in range(N)])
-        UB = ca.horzcat(*[W(ix_u[:, k + 1]) for k in range(N)])
-    else:
-        UA = UB = ca.MX(0, N)
-    TC = ca.DM(t_col.reshape(N, d).T)
-    R, XE, SIG, ABOVE, EFF = F_map(Xall, Zall, GA, GB, UA, UB, TC)
-    sig_all = ca.vec(SIG)
-    g = [ca.vec(R)]
-    lbg = [0.0] * R.numel()
-    ubg = [0.0] * R.numel()
-    if N > 1:
-        nxt = ca.horzcat(*[W(ix_x[k + 1, 0]) for k in range(N - 1)])
-        g.append(ca.vec(XE[:, :N - 1] - nxt))
-        lbg += [0.0] * (nx * (N - 1))
-        ubg += [0.0] * (nx * (N - 1))
-    act = np.flatnonzero(active)
-    if act.size:
-        g.append((sig_all[act.tolist()] - st.min_mmHg) / CONSTRAINT_SCALE_MMHG)
-        lbg += [0.0] * act.size
-        ubg += [np.inf] * act.size
-    # G rate limits, linear, scaled by the onset limit
-    dG = G[1:] - G[:N]
-    g.append(dG / (man.max_onset_g_per_s * h))
-    lbg += [-man.max_offset_g_per_s / man.max_onset_g_per_s] * N
-    ubg += [1.0] * N
-    hold_knots = np.zeros(0, dtype=int)
-    if ix_P is not None:
+        tr.lbx[ix_g[-1]] = tr.ubx[ix_g[-1]] = man.end_g / gs
+    w = tr.nlp["x"]
+    G = w[[int(i) for i in ix_g]] * gs
+    n_w = tr.n_w
+    rows, linear, nonlinear = {}, np.zeros(n_w), None
+    ix_P, hold_knots = None, np.zeros(0, dtype=int)
+    # the maximised quantity, negated and scaled to O(1)
+    if man.kind == "integral":  # trapezoid of the knots (exact for piecewise-linear G)
+        cg = np.zeros(N + 1)
+        cg[:-1] += 0.5 * hk
+        cg[1:] += 0.5 * hk
+        main = ca.dot(ca.DM(cg), G)
+        obj_ref = man.max_g * T
+        linear[ix_g] = -cg * gs / obj_ref
+    elif man.kind == "time-above":  # Radau quadrature of the logistic step at the collocation points
+        GA, GB = G[:N], G[1:]
+        main = 0
+        for j in range(1, d + 1):
+            g_j = GA + tau[j] * (GB - GA)
+            main = main + ca.dot(ca.DM(hk * B[j]), 0.5 * (1 + ca.tanh((g_j - man.level_g) / (2 * man.smooth_g))))
+        obj_ref = T
+        nonlinear = -main / obj_ref
+    else:  # plateau: P = G at every knot of the window
+        ix_P = int(tr.ix_extra[0])
+        tr.lbx[ix_P], tr.ubx[ix_P] = man.min_g, man.max_g
         hold_knots = np.flatnonzero((t_grid >= man.hold_from_s - 1e-9) & (t_grid <= man.hold_to_s + 1e-9))
         if hold_knots.size < 2:
             raise ValueError(f"the plateau window [{man.hold_from_s}, {man.hold_to_s}] s holds fewer than 2 "
-                             f"knots of the {h:.3g}-s control grid: use more intervals")
-        g.append(G[hold_knots.tolist()] - w_sym[ix_P])
-        lbg += [0.0] * hold_knots.size
-        ubg += [0.0] * hold_knots.size
-    T = t_end - t0
-    if coopt:
-        du = ca.vertcat(*[W(ix_u[i, k + 1]) - W(ix_u[i, k]) for i in range(ng) for k in range(N)]) * U_SCALE_KPA
-        rmax = st.rate_limit_kPa_per_s * h
-        g.append(du / (rmax if rmax > 0 else 1.0))
-        lbg += [-1.0] * du.numel()
-        ubg += [1.0] * du.numel()
-    # objective: the maximised quantity, negated and scaled to O(1)
-    if man.kind == "integral":
-        main = h * (ca.sum1(G) - 0.5 * (G[0] + G[N]))
-        obj_ref = man.max_g * T
-    elif man.kind == "time-above":
-        main = ca.sum2(ABOVE)
-        obj_ref = T
-    else:
-        main = w_sym[ix_P]
+                             f"knots of the {T / N:.3g}-s control grid: use more intervals")
+        n_h = hold_knots.size
+        A = sp.coo_matrix((np.concatenate([np.full(n_h, gs), -np.ones(n_h)]),
+                           (np.tile(np.arange(n_h), 2), np.concatenate([ix_g[hold_knots], np.full(n_h, ix_P)]))),
+                          shape=(n_h, n_w))
+        rows["plateau"] = (A, 0.0, 0.0)
+        main = w[ix_P]
         obj_ref = man.max_g
-    obj = -main / obj_ref + man.smoothness * ca.sumsqr(dG / (man.max_onset_g_per_s * h)) / N
-    if coopt:
-        obj = obj + COOPT_EFFORT_WEIGHT * ca.sum2(EFF) / (st.max_kPa ** 2 * T)
-    nlp = {"x": w_sym, "f": obj, "g": ca.vertcat(*g)}
-    tr = ManeuverTranscription(
-        N=N, h=h, t_grid=t_grid, t_colloc=t_col, active=active, groups=groups, nlp=nlp, lbx=lbx, ubx=ubx,
-        lbg=np.array(lbg), ubg=np.array(ubg), ix_x=ix_x, ix_z=ix_z, ix_g=ix_g, ix_u=ix_u, ix_P=ix_P,
-        x_scale=x_scale, z_scale=z_scale, obj_ref=obj_ref,
-        signal_fun=ca.Function("signal", [w_sym], [sig_all]), main_fun=ca.Function("main", [w_sym], [main]),
-        hold_knots=hold_knots,
-    )
-    tr.build_s = time.perf_counter() - started
-    return tr
-
-
-def _ipopt(nlp: dict, st: OCPSettings, verbose: bool) -> ca.Function:
-    opts = {
-        "ipopt.linear_solver": linear_solver(),
-        "ipopt.hessian_approximation": "exact",
-        "ipopt.tol": st.tol,
-        "ipopt.max_iter": int(st.max_iter),
-        "ipopt.print_level": 5 if verbose else 0,
-        "ipopt.sb": "yes",
-        "ipopt.mu_strategy": "adaptive",
-        "ipopt.perturb_always_cd": "yes",  # as antig.ocp.transcription.make_solver
-        "print_time": False,
-    }
-    return ca.nlpsol("maneuver", "ipopt", nlp, opts)
+        linear[ix_P] = -1.0 / obj_ref
+    # smoothness: the mean over the intervals of (dG/dt / max_onset)^2, a quadratic form
+    m = man.smoothness * gs**2 / (N * man.max_onset_g_per_s**2 * hk**2)
+    ia, ib = ix_g[:-1], ix_g[1:]
+    quad = sp.coo_matrix((np.concatenate([2 * m, 2 * m, -2 * m, -2 * m]),
+                          (np.concatenate([ia, ib, ia, ib]), np.concatenate([ia, ib, ib, ia]))), shape=(n_w, n_w))
+    tr.add_terms(rows=rows, quadratic=quad, linear=linear, nonlinear=nonlinear)
+    return ManeuverTranscription(tr=tr, ix_g=ix_g, ix_P=ix_P, hold_knots=hold_knots, active=active,
+                                 obj_ref=obj_ref, main_fun=ca.Function("main", [w], [main]))
 
 
 def optimal_profile(t_knots, g_knots, label: str = "optimised maneuver") -> GProfile:
@@ -719,8 +590,9 @@ def solve_maneuver(op, verbose: bool = False):
         return lambda t: np.array([np.interp(t, guess.t, arr[:, i]) for i in range(arr.shape[1])])
 
     tb = time.perf_counter()
-    tr = build_maneuver_transcription(dae, st, man, prob.suit, t0, t_end)
-    S = _ipopt(tr.nlp, st, verbose)
+    mt = build_maneuver_transcription(dae, st, man, prob.suit, t0, t_end)
+    tr = mt.tr
+    S = make_solver(tr, verbose)
     build_s = time.perf_counter() - tb
     u_guess = None
     if coopt:
@@ -728,26 +600,26 @@ def solve_maneuver(op, verbose: bool = False):
         bl = list(dae.spec.suit.bladders)
 
         def u_guess(t):
-            return [min(np.interp(t, guess.t, c_std[bl.index(grp[0])]), st.max_kPa) for grp in tr.groups]
-    w0 = tr.initial_guess(interp(guess.x), interp(guess.z), lambda t: float(prob.profile(t)), u_guess)
-    say(f"  NLP: {tr.n_w} variables, {tr.lbg.size} constraints, built in {build_s:.2f} s; solving...")
+            return [min(np.interp(t, guess.t, c_std[bl.index(grp[0])]), st.max_kPa) for grp in mt.groups]
+    w0 = mt.initial_guess(interp(guess.x), interp(guess.z), lambda t: float(prob.profile(t)), u_guess)
+    say(f"  NLP: {tr.n_w} variables, {tr.n_g} constraints, built in {build_s:.2f} s; solving...")
     ts = time.perf_counter()
-    sol = S(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    sol = S(x0=w0, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
     stats = S.stats()
     rstat = stats.get("return_status", "?")
     solver = {"name": "ipopt", "linear_solver": linear_solver(), "return_status": rstat,
               "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
               "build_time_s": build_s, "solve_time_s": None, "intervals": st.intervals,
-              "transcription": "collocation (G knots as decisions, antig.ocp.maneuver)",
-              "n_variables": tr.n_w, "n_constraints": int(tr.lbg.size)}
+              "transcription": "collocation (G knots as a control, antig.ocp.transcription.collocate)",
+              "derivatives": st.derivatives, "n_variables": tr.n_w, "n_constraints": tr.n_g}
     say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {time.perf_counter() - ts:.1f} s")
     w = np.array(sol["x"]).ravel()
 
     def realise(wv):
-        prof = optimal_profile(tr.t_grid, tr.g_knots(wv))
+        prof = optimal_profile(mt.t_grid, mt.g_knots(wv))
         if coopt:
-            U = tr.commands_kPa(wv)
-            cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(tr.groups) for b in grp}
+            U = mt.commands_kPa(wv)
+            cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(mt.groups) for b in grp}
             sched = schedule_from_knots(tr.t_grid, cmds)
             suit_used = sched
         else:
@@ -769,21 +641,21 @@ def solve_maneuver(op, verbose: bool = False):
         if status != "optimal" or m >= -MARGIN_TOL_MMHG:
             break
         backoff += -m + 0.1
-        trb = build_maneuver_transcription(dae, replace(st, min_mmHg=st.min_mmHg + backoff), man, prob.suit, t0, t_end)
-        Sb = _ipopt(trb.nlp, st, verbose)
-        solb = Sb(x0=w, lbx=trb.lbx, ubx=trb.ubx, lbg=trb.lbg, ubg=trb.ubg)
-        stb = Sb.stats()
+        # the threshold lives in the bounds of the path rows: the same NLP and solver
+        lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + backoff, mt.active)
+        solb = S(x0=w, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg_b, ubg=ubg_b)
+        stb = S.stats()
         solver["iterations"] += int(stb.get("iter_count", 0))
         solver["return_status"] = stb.get("return_status", "?")
         if stb.get("return_status") not in _OK:
             break
-        tr, w = trb, np.array(solb["x"]).ravel()
+        w = np.array(solb["x"]).ravel()
         prof, cmds, sched, resim = realise(w)
         m, tm = margin(resim, st)
         say(f"  back-off {backoff:.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
     solver["backoff_mmHg"] = backoff
     solver["solve_time_s"] = time.perf_counter() - ts
-    objective = float(tr.main_fun(w))
+    objective = float(mt.main_fun(w))
     summary = maneuver_summary(man, prof, t_end, objective)
     # baselines: the optimal maneuver flown with no suit and with the standard valve
     base_res, baselines = {}, {}
@@ -796,7 +668,7 @@ def solve_maneuver(op, verbose: bool = False):
                            "min_margin_mmHg": mb, "t_min_margin_s": tmb}
     solver["total_time_s"] = time.perf_counter() - t_all
     t_r = resim.t
-    t_c = tr.t_grid if coopt else t_r
+    t_c = mt.t_grid if coopt else t_r
     eff = effort_of(t_r, np.vstack([np.interp(t_r, t_c, cmds[b]) for b in dae.spec.suit.bladders]))
     solved = OptimizationProblem(replace(prob, profile=prof), st, man)
     say(f"  {man.kind}: {objective:.4g} {summary['objective_unit']}; peak {summary['peak_g']:.2f} G, "
