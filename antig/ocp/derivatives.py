@@ -6,7 +6,9 @@ collocation interval as one block (the Radau differentiation matrix couples its 
 they evaluate the 48-state model's directional derivatives tens of times per interval. Yet
 the only nonlinear part of the NLP is the stage model at each collocation point; everything
 else (the differentiation matrix, continuity, initial state, rate limits, slacks) is linear,
-and the objective is quadratic. So
+and the objective is quadratic (but for an optional non-quadratic term of a few decisions,
+the maneuvers' time above a G level, whose CasADi gradient and Hessian are added:
+``hess_f`` of :meth:`StructuredDerivatives.functions`). So
 
     g(w, P) = S vec(R) + A w + B P,        R[:, q] = r(v_q, t_q, h_q, e_q, P_model),
     v = T w                                (the point inputs: a constant, sparse linear map),

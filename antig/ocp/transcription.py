@@ -1,5 +1,6 @@
 """Direct collocation of a semi-explicit DAE, parametric in the model, the initial state and
-the exogenous inputs; its use for suit-schedule design.
+the exogenous inputs; its use for suit-schedule design and (through
+:mod:`antig.ocp.maneuver`) maneuver limits. The package's one collocation implementation.
 
 Two layers:
 
@@ -10,6 +11,9 @@ Two layers:
 * :func:`build_transcription` wraps the beat-averaged circulation DAE into a stage model
   (controls = suit commands in kPa per bladder group; exogenous = G and the
   pressure-breathing mask pressure; parameters = ``dae.p``) and calls :func:`collocate`.
+  The maneuver-limit problems call :func:`collocate` on ``circulation_stage(...,
+  g_control=True)`` (G the last control, no exogenous inputs) and add their objective and
+  rows with :meth:`Transcription.add_terms`.
 
 Transcription:
 
@@ -25,7 +29,8 @@ Transcription:
   constants: :meth:`Transcription.parameter_vector` recomputes it with
   :func:`antig.model.steady.rest_state`), imposed by an equality constraint;
 * controls one value per interval boundary, piecewise linear (N + 1 per control);
-  bounds 0 <= c <= c_max (kPa) and |c_{k+1} - c_k| <= rate * h, both in the bounds
+  bounds 0 <= c <= c_max (kPa) and |c_{k+1} - c_k| <= rate * h (or per-control bounds
+  and lower/upper rate bounds: ``c_bounds``, ``c_rate_bounds``), both in the bounds
   vectors (lbx/ubx, lbg/ubg), so they change without a rebuild;
 * path constraint ``y >= threshold`` at every collocation point: g holds y / 10 mmHg at
   ALL N*d points and the threshold sits in ``lbg`` (``-inf`` where inactive), so the
@@ -38,12 +43,13 @@ Transcription:
   effort.
 
 Scaling: states by ``x_scale``, algebraic variables by ``z_scale``, controls by
-``U_SCALE_KPA``, the path signal by ``CONSTRAINT_SCALE_MMHG``, the objective by
-c_max^2 (t_end - t0) (c_max (t_end - t0) for "effort-l1"), so IPOPT sees O(1) numbers.
+``U_SCALE_KPA`` (or the stage model's ``c_scale``), the path signal by
+``CONSTRAINT_SCALE_MMHG``, the objective by c_max^2 (t_end - t0) (c_max (t_end - t0) for
+"effort-l1"), so IPOPT sees O(1) numbers.
 Per-interval SX functions mapped over the N intervals inside an MX NLP (exact Hessian).
 
-Contract of the parametric NLP (used by post-optimal sensitivities and maneuver limits)
----------------------------------------------------------------------------------------
+Contract of the parametric NLP (used by post-optimal sensitivities)
+-------------------------------------------------------------------
 ``tr.nlp`` is ``{"x": w, "p": P, "f": f, "g": g}`` (MX symbols) with bounds ``tr.lbx,
 tr.ubx, tr.lbg, tr.ubg``. ``P`` stacks, in this order:
 
@@ -59,9 +65,10 @@ tr.ubx, tr.lbg, tr.ubg``. ``P`` stacks, in this order:
 
 Decision index maps into w: ``ix_x`` (N, d+1, nx) scaled states, ``ix_z`` (N, d, nz),
 ``ix_u`` (n_groups, N+1) scaled commands (kPa / U_SCALE_KPA), ``ix_s``/``ix_S`` (elastic),
-``ix_P`` (peak), ``ix_e``. Constraint index maps into g: ``ig_dyn``, ``ig_cont``,
-``ig_x0``, ``ig_sig`` (N*d, the path signal / 10 mmHg at every collocation point),
-``ig_rate``, ``ig_elastic``, ``ig_peak``. dJ/dp of the optimum at fixed x0 is the
+``ix_P`` (peak), ``ix_e``, ``ix_extra``. Constraint index maps into g: ``ig_dyn``,
+``ig_cont``, ``ig_x0``, ``ig_sig`` (N*d, the path signal / 10 mmHg at every collocation
+point), ``ig_rate``, ``ig_elastic``, ``ig_peak``, ``ig_extra`` (rows of
+:meth:`Transcription.add_terms`). dJ/dp of the optimum at fixed x0 is the
 parameter gradient of the Lagrangian; the total derivative w.r.t. a wall constant adds
 the path through ``x0`` (and ``reflex.p_set``), see :meth:`Transcription.parameter_vector`.
 """
@@ -284,7 +291,8 @@ class Transcription:
     nlp : dict
         ``{"x": w, "p": P, "f": f, "g": g}`` (casadi.MX), see the module notes.
     lbx, ubx : numpy.ndarray (n_w,)
-        Bounds of the (scaled) decisions: commands in [0, c_max / U_SCALE_KPA], states
+        Bounds of the (scaled) decisions: commands in [0, c_max / U_SCALE_KPA] (or
+        ``c_bounds``), states
         above ``stage.x_lb / x_scale``, slacks >= 0.
     lbg, ubg : numpy.ndarray (n_g,)
         Bounds of the constraints as built; the path rows hold threshold / sig_scale where
@@ -313,7 +321,8 @@ class Transcription:
         Scaled algebraic variables (z / z_scale) at the collocation points; (N, 0, nz) with
         multiple shooting.
     ix_u : numpy.ndarray (nc, N+1) of int
-        Scaled commands (control / U_SCALE_KPA: kPa / 10 kPa) at ``t_grid``.
+        Scaled commands (control / U_SCALE_KPA: kPa / 10 kPa; control / ``stage.c_scale``
+        when the stage model scales its controls) at ``t_grid``.
     ix_s : numpy.ndarray (N*d,) of int or None
         Elastic slacks of the path constraint at the collocation points, in units of
         ``sig_scale`` (10 mmHg); fixed at 0 where the constraint was inactive at the build.
@@ -339,7 +348,8 @@ class Transcription:
     ig_rate : numpy.ndarray (nc*N,) of int
         Rate-limit rows, command-major (command i, interval k at i N + k):
         (c_{k+1} - c_k) / (r_ref h_k) within +-rate / r_ref, c in kPa and r_ref the
-        build-time rate limit (1 if it is not positive).
+        build-time rate limit (1 if it is not positive); with ``c_rate_bounds`` within
+        [lower, upper] / r_ref, r_ref = max(-lower, upper) of the control.
     ig_elastic : numpy.ndarray (N*d,) of int or None
         Rows S - s_q >= 0 (elastic).
     ig_peak : numpy.ndarray (nc*(N+1),) of int or None
@@ -682,7 +692,7 @@ class Transcription:
 
         The states are sampled at the state nodes (interval starts and, for collocation,
         the collocation points), the algebraic variables at the collocation points, the
-        commands at ``t_grid`` (clipped to [0, c_max]), all scaled. Exogenous decisions
+        commands at ``t_grid`` (clipped to their bounds), all scaled. Exogenous decisions
         take the profile's G (when there is a profile); elastic slacks the violation of the
         path constraint by this guess (the peak slack their maximum); the peak command the
         largest command.
@@ -1530,7 +1540,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
         Weight of that tiny effort (see :func:`collocate`).
     g_as_decision : bool
         G at the collocation points becomes a decision (``tr.ix_e``, symbol ``tr.E``),
-        bounded by ``g_bounds``; the hook for maneuver-limit problems.
+        bounded by ``g_bounds`` (the maneuver-limit problems make G a control instead:
+        ``circulation_stage(..., g_control=True)``).
     g_bounds : tuple of float
         (lowest, highest) G of the G decisions, G; used only with ``g_as_decision``.
     parallelization : str
