@@ -57,8 +57,9 @@ keeps the structured derivatives exact), the objective and the plateau rows. Obj
 plus ``smoothness`` times the mean of (dG/dt / max_onset)^2 over the intervals (a
 quadratic form) and, for a co-optimised suit, collocate's effort term with weight
 :data:`COOPT_EFFORT_WEIGHT` (relative to max_kPa^2 T; no command smoothness). IPOPT's
-options are :func:`antig.ocp.transcription.make_solver`'s; the derivatives are the
-``[solver] derivatives`` mode (structured by default).
+options are :func:`antig.ocp.transcription.make_solver`'s (but for MUMPS's pivot order,
+:data:`IPOPT_OPTIONS`); the derivatives are the ``[solver] derivatives`` mode (structured
+by default).
 
 Re-simulation and back-off as :func:`antig.ocp.solve.solve_problem`: the optimal G(t)
 (and co-optimised suit) is re-simulated at 0.01 s; when the re-simulated margin falls
@@ -100,6 +101,10 @@ _G_LIMITS = (-3.0, 15.0)
 PROFILE_SMOOTH_S = 0.025
 #: weight of the suit effort (relative to u_max^2 T) that makes a co-optimised suit unique
 COOPT_EFFORT_WEIGHT = 1e-3
+#: IPOPT options over make_solver's: MUMPS's own choice of pivot order instead of METIS
+#: (chosen on ror-7g), which makes MUMPS 2-3x slower on the maneuver KKT systems
+#: (max-plateau at 96 intervals: 9 s instead of 22 s; max-onset at 100: 13 s instead of 21 s)
+IPOPT_OPTIONS = {"ipopt.mumps_pivot_order": 7}
 
 
 @dataclass(frozen=True)
@@ -592,7 +597,7 @@ def solve_maneuver(op, verbose: bool = False):
     tb = time.perf_counter()
     mt = build_maneuver_transcription(dae, st, man, prob.suit, t0, t_end)
     tr = mt.tr
-    S = make_solver(tr, verbose)
+    S = make_solver(tr, verbose, options=IPOPT_OPTIONS)
     build_s = time.perf_counter() - tb
     u_guess = None
     if coopt:
