@@ -132,6 +132,8 @@ def test_toy_integral_closed_form(tmp_path):
     result = json.loads((out / "result.json").read_text())
     mv = result["maneuver"]
     assert result["status"] == "optimal" and mv["kind"] == "integral"
+    sv = result["solver"]  # the timings are numbers (total_time_s was null until 2026-12-15)
+    assert sv["total_time_s"] >= sv["build_time_s"] > 0 and sv["valve_width_mmHg"] == 0.5
     assert mv["objective"] == pytest.approx(10.0, rel=1e-5)
     t, knots = np.array(mv["t_knots_s"]), np.array(mv["g_knots"])
     assert np.allclose(knots, np.minimum(1.0 + t, 3.0), atol=1e-5)

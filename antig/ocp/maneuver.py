@@ -671,7 +671,7 @@ def solve_maneuver(op, verbose: bool = False):
         base_res[name] = r
         baselines[name] = {"objective": objective, "effort_kPa2_s": effort_of(r.t, c),
                            "min_margin_mmHg": mb, "t_min_margin_s": tmb}
-    solver["total_time_s"] = time.perf_counter() - t_all
+    solver["total_s"] = time.perf_counter() - t_all
     t_r = resim.t
     t_c = mt.t_grid if coopt else t_r
     eff = effort_of(t_r, np.vstack([np.interp(t_r, t_c, cmds[b]) for b in dae.spec.suit.bladders]))
