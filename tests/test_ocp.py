@@ -60,13 +60,17 @@ def test_schedule_round_trip(ror, tmp_path):
 
 
 @pytest.mark.slow
-def test_objective_converges_with_intervals():
-    # Was a strict expected failure (5.6 % between 80 and 160 intervals on the suit-alone
-    # formulation, whose constraint is active over most of the plateau); with pressure
-    # breathing (problems/ror-7g.toml since the high-G recalibration) the effort
+@pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 120)])
+def test_objective_converges_with_intervals(name, coarse):
+    # ror-7g: was a strict expected failure (5.6 % between 80 and 160 intervals on the
+    # suit-alone formulation, whose constraint is active over most of the plateau); with
+    # pressure breathing (problems/ror-7g.toml since the high-G recalibration) the effort
     # agrees to better than 1 % between the two grids, and the strict xfail failed.
-    res = solve_problem(ROR, intervals=80)
-    fine = solve_problem(ROR, intervals=160)
+    # air-combat-50s from its shipped 120 intervals: 3419.6 and 3401.0 kPa^2 s at 120 and
+    # 240 (0.54 %; 3551.7 at 60, 2026-12-15). sacm and gor-9g-bladders: docs/optimisation.md.
+    path = ROOT / "problems" / f"{name}.toml"
+    res = solve_problem(path, intervals=coarse)
+    fine = solve_problem(path, intervals=2 * coarse)
     assert res.status == "optimal"
     assert fine.status == "optimal"
     assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / fine.effort_kPa2_s < 0.01
