@@ -459,3 +459,20 @@ def test_valve_homotopy_stops_at_the_narrowest_width_that_converges(monkeypatch)
 
     sol, P, calls, steps = _fake_homotopy(monkeypatch, 5.0)  # not even the widest converges
     assert P is None and len(calls) == 1
+
+
+def test_auto_homotopy_after_a_failed_cold_solve():
+    """``[solver] homotopy = "auto"``: a cold solve that fails (here: a 1-iteration cap)
+    is followed by the valve-width homotopy, whose steps the result records after the
+    failed direct attempt; nothing raises, and the status says the solve failed."""
+    from antig.ocp.solve import HOMOTOPY_START, ProtectionOCP
+
+    op = load_optimization_problem(ROR, 10, overrides={"solver.max_iter": 1})
+    assert op.settings.homotopy == "auto"
+    res = ProtectionOCP(op).solve(backoff=False)
+    steps = res.solver["homotopy"]
+    assert steps[0]["valve_width_mmHg"] == 0.5 and steps[0]["return_status"] == "Maximum_Iterations_Exceeded"
+    assert steps[1]["valve_width_mmHg"] == pytest.approx(HOMOTOPY_START * 0.5)
+    assert len(steps) == 2  # the widest step failed too: the homotopy stops there
+    assert res.status != "optimal" and res.solver["iterations"] == 2
+    assert all(set(s) == {"valve_width_mmHg", "return_status", "iterations", "objective"} for s in steps)

@@ -860,7 +860,8 @@ class ProtectionOCP:
                     self._say(f"  IPOPT: {rs} after {iterations} iterations: re-solving through the "
                               "valve-width homotopy")
                     homotopy_steps.append({"valve_width_mmHg": float(P[tr.ix_p_model][dae.index("p", VALVE_WIDTH_PARAM)]),
-                                           "return_status": rs, "iterations": iterations})
+                                           "return_status": rs, "iterations": iterations,
+                                           "objective": nlp_sol["f"] * tr.J_ref})
             if st.homotopy == "valve-width" and can_homotopy or homotopy_steps:
                 nlp_sol, stats, dt_h, P_h, steps = self._valve_homotopy(dae, P, lbg, ubg, w0)
                 homotopy_steps += steps
