@@ -581,7 +581,10 @@ class ProtectionOCP:
     parameters, the resting initial state recomputed for them, the G and pressure-breathing
     samples), so no rebuild; a different horizon, grid, bladder grouping, objective kind
     or smoothness needs a new ``ProtectionOCP``. The threshold, back-off and active set of
-    the path constraint live in the constraint bounds.
+    the path constraint live in the constraint bounds. A cold solve goes through the
+    venous-valve width homotopy (:meth:`_valve_homotopy`) when ``[solver] homotopy`` asks
+    for it, or after a failure with the default ``"auto"``; the venous valves' opening
+    width (``valves.width``) is an NLP parameter for that.
     """
 
     def __init__(self, problem, intervals: int | None = None, free: tuple[str, ...] = (),
