@@ -232,6 +232,7 @@ def test_resolve_without_rebuild_matches_fresh_build():
     ('kind = "effort"', 'kind = "energy"', "kind"),                       # unknown objective
     ('transcription = "collocation"', 'transcription = "pseudo"', "transcription"),
     ("[suit]\n", "[suit]\ndelay_s = -0.1\n", "delay_s"),                  # negative delay
+    ('transcription = "collocation"', 'transcription = "collocation"\nhomotopy = "always"', "homotopy"),
 ])
 def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key):
     text = ROR.read_text()
