@@ -59,6 +59,28 @@ def test_schedule_round_trip(ror, tmp_path):
     assert abs((p_eye[active].min() - 21.0) - res.min_margin_mmHg) < 0.1
 
 
+def test_initial_guess_from_a_schedule_csv(ror, tmp_path):
+    """``[solver] initial_guess = "FILE.csv"``: the simulation of that schedule starts the
+    cold solve. Seeded with its own optimum (schedule.csv, same grid), IPOPT must return to
+    the same optimum in fewer iterations than from the standard valve's simulation."""
+    res, out = ror
+    text = ROR.read_text().replace('tol = 1e-6', f'tol = 1e-6\ninitial_guess = "{out / "schedule.csv"}"')
+    p = tmp_path / "seeded.toml"
+    p.write_text(text)
+    op = load_optimization_problem(p, N_COARSE)
+    assert op.settings.initial_guess.source.endswith("schedule.csv")
+    seeded = solve_problem(op)
+    assert seeded.status == "optimal"
+    assert seeded.solver["initial_guess"].endswith("schedule.csv")
+    assert res.solver["initial_guess"] == "standard"
+    # the same NLP solved to tol 1e-6 (scaled): objectives agree to ~1e-6 relative; the
+    # schedule.csv rounding (1e-4 kPa) and the 0.01-s re-simulation move the start point
+    assert abs(seeded.objective - res.objective) < 1e-4 * res.objective
+    # fewer iterations, not none: IPOPT's duals and barrier start cold (mu from 0.1 down
+    # to tol takes ~15 iterations even from the optimum; 17 against 31 measured)
+    assert seeded.solver["iterations"] < res.solver["iterations"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 120)])
 def test_objective_converges_with_intervals(name, coarse):
@@ -233,6 +255,8 @@ def test_resolve_without_rebuild_matches_fresh_build():
     ('transcription = "collocation"', 'transcription = "pseudo"', "transcription"),
     ("[suit]\n", "[suit]\ndelay_s = -0.1\n", "delay_s"),                  # negative delay
     ('transcription = "collocation"', 'transcription = "collocation"\nhomotopy = "always"', "homotopy"),
+    ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "zero"', "initial_guess"),
+    ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "no-such.csv"', "initial_guess"),
 ])
 def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key):
     text = ROR.read_text()

@@ -64,7 +64,7 @@ RESULT_FIELDS = {
     "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
     "solver": ["name", "linear_solver", "transcription", "return_status", "iterations", "solve_time_s",
                "build_time_s", "total_time_s", "n_variables", "n_constraints", "intervals", "backoff_mmHg",
-               "valve_width_mmHg", "homotopy"],
+               "valve_width_mmHg", "homotopy", "initial_guess"],
     "files.model": ["path", "sha256"],
     "versions": ["antig", "casadi", "numpy", "scipy", "python"],
 }
@@ -330,6 +330,8 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
             # maneuver problems solve on the model's valves (no homotopy)
             "valve_width_mmHg": sv.get("valve_width_mmHg", VALVE_WIDTH_MMHG),
             "homotopy": sv.get("homotopy", []),
+            # what started the cold solve (maneuver problems: their own guess, null)
+            "initial_guess": sv.get("initial_guess"),
         },
         "files": {"model": {"path": str(prob.model.file), "sha256": sha256_of(prob.model.file)},
                   "problem": {"path": str(prob.file), "sha256": sha256_of(prob.file)}},

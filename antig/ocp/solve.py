@@ -30,7 +30,7 @@ from ..datasets import read_toml
 from ..model.dae import VALVE_WIDTH_MMHG, VALVE_WIDTH_PARAM, CirculationDAE, build_dae
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
-from ..simulate import SimulationResult, SuitSchedule, simulate
+from ..simulate import SimulationResult, SuitSchedule, read_suit_csv, simulate
 from .progress import IterationPrinter
 from .transcription import (DERIVATIVE_MODES, OCPSettings, Transcription, build_transcription, effort_of,
                             linear_solver, make_solver, variant_dae)
@@ -45,10 +45,14 @@ OBJECTIVE_UNITS = {"effort": "kPa^2 s", "effort-l1": "kPa s", "peak": "kPa"}
 TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
-_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives", "homotopy"}
+_SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives", "homotopy",
+                "initial_guess"}
 #: [solver] homotopy: "auto" (when a cold solve fails, re-solve through the valve-width
 #: homotopy), "valve-width" (always, skipping the direct attempt), "none"
 HOMOTOPIES = ("auto", "valve-width", "none")
+#: [solver] initial_guess: the suit schedule whose simulation starts a cold solve (or a
+#: schedule CSV such as another grid's schedule.csv)
+INITIAL_GUESSES = ("standard", "none")
 #: valve-width homotopy (ProtectionOCP.solve): the first NLP smooths the venous valves over
 #: HOMOTOPY_START times the model's opening width, each warm-started step shrinks it by
 #: HOMOTOPY_FACTOR towards the model's; a step that fails is retried halfway (geometrically)
@@ -444,6 +448,8 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if tr not in TRANSCRIPTIONS:
         _fail(path, "[solver] key 'transcription'", f"{tr!r} is not one of {', '.join(TRANSCRIPTIONS)}")
     st.transcription = tr
+    if maneuver is not None and sol.get("initial_guess", "standard") != "standard":
+        _fail(path, "[solver] key 'initial_guess'", "maneuver-limit problems start from their own guess")
     if maneuver is not None and tr != "collocation":
         _fail(path, "[solver] key 'transcription'", f"{tr!r}: maneuver-limit problems use 'collocation'")
     der = sol.get("derivatives", "structured")
@@ -454,6 +460,9 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if hom not in HOMOTOPIES:
         _fail(path, "[solver] key 'homotopy'", f"{hom!r} is not one of {', '.join(HOMOTOPIES)}")
     st.homotopy = hom
+    guess = sol.get("initial_guess", "standard")
+    if not isinstance(guess, str) or not (guess in INITIAL_GUESSES or guess.lower().endswith(".csv")):
+        _fail(path, "[solver] key 'initial_guess'", f"{guess!r} is not one of {', '.join(INITIAL_GUESSES)} or a .csv schedule")
     st.intervals = _num(path, "[solver] key 'intervals'", sol.get("intervals", 150), 2, 5000, integer=True)
     if intervals is not None:
         st.intervals = int(intervals)
@@ -481,6 +490,15 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         os.unlink(tmp)
     prob = replace(prob, file=path, raw=raw)
     st.pressure_breathing = prob.pressure_breathing
+    if guess in INITIAL_GUESSES:
+        st.initial_guess = guess
+    else:
+        # a schedule CSV (e.g. another grid's schedule.csv), relative to the problem file
+        csv_path = Path(guess) if Path(guess).is_absolute() else Path(path).parent / guess
+        try:
+            st.initial_guess = read_suit_csv(csv_path, tuple(prob.model.suit.bladders))
+        except ValueError as exc:
+            _fail(path, "[solver] key 'initial_guess'", str(exc))
     return OptimizationProblem(prob, st, maneuver)
 
 
@@ -787,7 +805,7 @@ class ProtectionOCP:
         return baselines, base_res
 
     def solve(self, params: dict[str, float] | None = None, profile: GProfile | None = None,
-              warm_start=None, backoff: bool = True) -> OptimizationResult:
+              warm_start=None, backoff: bool = True, initial_guess=None) -> OptimizationResult:
         """Solve for model parameter values ``params`` and G profile ``profile``.
 
         Parameters
@@ -803,6 +821,10 @@ class ProtectionOCP:
         backoff : bool
             When the re-simulated margin is below -0.5 mmHg, raise the NLP threshold by the
             shortfall and re-solve (warm), at most 3 times.
+        initial_guess : "standard" or "none" or SuitSchedule or path, optional
+            The schedule whose simulation starts a cold solve (default ``[solver]
+            initial_guess``); a path is read as a schedule CSV (e.g. another grid's
+            ``schedule.csv``). Ignored with ``warm_start``.
 
         Returns
         -------
@@ -827,14 +849,20 @@ class ProtectionOCP:
             # reaches (antig.simulate.simulate): so does the NLP, to match the re-simulation
             P[tr.ix_p_x0] = std.x[0]
         bl = list(dae.spec.suit.bladders)
+        guess = st.initial_guess if initial_guess is None else initial_guess
+        if isinstance(guess, (str, Path)) and str(guess) not in INITIAL_GUESSES:
+            guess = read_suit_csv(guess, tuple(bl))
+        g_res = (base_res[guess] if isinstance(guess, str) else
+                 simulate(dae, profile, suit=guess, pressure_breathing=prob.pressure_breathing,
+                          t_end=self.t_end, dt=RESIM_DT_S))
 
         def interp(arr):
-            return lambda t: np.array([np.interp(t, std.t, arr[:, i]) for i in range(arr.shape[1])])
+            return lambda t: np.array([np.interp(t, g_res.t, arr[:, i]) for i in range(arr.shape[1])])
 
-        c_std = _commands_from_inputs(dae, profile, "standard", prob.pressure_breathing, std.t)
+        c_guess = _commands_from_inputs(dae, profile, guess, prob.pressure_breathing, g_res.t)
 
         def u_guess(t):
-            return [np.interp(t, std.t, c_std[bl.index(g[0])]) for g in tr.groups]
+            return [np.interp(t, g_res.t, c_guess[bl.index(g[0])]) for g in tr.groups]
 
         lbg, ubg = tr.signal_bounds(st.min_mmHg, active)
         self._say(f"  NLP: {tr.n_w} variables, {tr.n_g} constraints; solving...")
@@ -847,7 +875,7 @@ class ProtectionOCP:
             nlp_sol, stats, solve_s = self._call(S, tr, P, lbg, ubg, ws["w"], ws["lam_g"], ws["lam_x"])
             iterations, cpu_s = int(stats.get("iter_count", 0)), stats["cpu_s"]
         else:
-            w0 = tr.initial_guess(interp(std.x), interp(std.z), u_guess, P)
+            w0 = tr.initial_guess(interp(g_res.x), interp(g_res.z), u_guess, P)
             solve_s = 0.0
             if st.homotopy != "valve-width" or not can_homotopy:
                 S = self.solver_function(warm=False)
@@ -879,6 +907,8 @@ class ProtectionOCP:
                   "success": bool(stats.get("success", False)), "iterations": iterations,
                   "build_time_s": self.build_s, "solve_time_s": solve_s, "solve_cpu_s": cpu_s,
                   "warm_start": warm_start is not None, "intervals": st.intervals,
+                  "initial_guess": (None if warm_start is not None else
+                                    guess if isinstance(guess, str) else guess.source or "schedule"),
                   "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g,
                   # the venous valves' opening width of the NLP (the model's unless the
                   # homotopy stopped short of it); baselines and re-simulations use the model's
@@ -934,7 +964,7 @@ class ProtectionOCP:
                 self._elastic = (tre, make_solver(tre, self.verbose, linear=self.linear_solver))
             tre, Se = self._elastic
             lbg_e, ubg_e = tre.signal_bounds(st.min_mmHg, active)
-            w0e = tre.initial_guess(interp(std.x), interp(std.z), u_guess, P, st.min_mmHg, active)
+            w0e = tre.initial_guess(interp(g_res.x), interp(g_res.z), u_guess, P, st.min_mmHg, active)
             ubx_e = tre.ubx.copy()
             ubx_e[tre.ix_s] = np.where(active, np.inf, 0.0)
             sole = Se(x0=w0e, p=P, lbx=tre.lbx, ubx=ubx_e, lbg=lbg_e, ubg=ubg_e)

@@ -156,6 +156,11 @@ class OCPSettings:
     homotopy : {"auto", "valve-width", "none"}
         The venous-valve width homotopy of :meth:`antig.ocp.solve.ProtectionOCP.solve`:
         when a cold solve fails ("auto"), always ("valve-width") or never ("none").
+    initial_guess : "standard" or "none" or SuitSchedule
+        The suit schedule whose simulation (states, algebraic variables and commands) is
+        the initial guess of a cold solve: the standard G-valve, no suit, or a given
+        schedule (``[solver] initial_guess = "FILE.csv"``, e.g. another grid's
+        ``schedule.csv``).
     """
 
     signal: str = "p_eye"
@@ -175,6 +180,7 @@ class OCPSettings:
     tol: float = 1e-6
     max_iter: int = 1000
     homotopy: str = "auto"  # "auto" | "valve-width" | "none"
+    initial_guess: object = "standard"  # "standard" | "none" | SuitSchedule
 
 
 @dataclass
