@@ -104,11 +104,26 @@ def smooth_step(x, w):
 
 
 def smooth_diode(dp, resistance, w, leak=1e-3):
-    """Flow through a valve: dp / R forward, a leak of ``leak * dp / R`` backward.
+    """Flow through a valve: ``leak * dp / R`` closed, (dp - w/2) / R open, C^2 between.
 
-    The switch is a logistic in dp of width ``w`` (pressure unit), so a closed valve
-    passes ``leak`` times the forward conductance: a smooth stand-in for a closed valve
-    that keeps the Jacobian non-singular.
+    Q = (leak dp + (1 - leak) h(dp)) / R with the opening ramp
+
+        h = 0                     for dp <= 0 (closed: only the leak passes),
+        h = w (t^3 - t^4 / 2)     for 0 < dp < w, t = dp / w,
+        h = dp - w / 2            for dp >= w (open: a resistor past a 0.5 w opening).
+
+    The conductance dQ/d(dp) = (leak + (1 - leak) (3 t^2 - 2 t^3)) / R rises monotonically
+    from leak / R to 1 / R over the opening width ``w``, and h'' = 6 t (1 - t) / w is
+    continuous, so Q is twice continuously differentiable (IPOPT needs C^2). The law is
+    passive (Q has the sign of dp, the valve never pumps) and monotone (more forward
+    pressure never passes less flow); the leak keeps the Jacobian non-singular.
+
+    Why this form: the logistic switch dp / R (leak + (1 - leak) s(dp / w)) is passive but
+    NOT monotone: its conductance falls to -0.1 / R near dp = -2.4 w, where more back
+    pressure passes less backflow. Leg-vein valves under G sit in that region, and IPOPT
+    stalled on ``gor-9g-bladders`` at the model's width; with this law the problem solves
+    directly (docs/optimisation.md, "Venous valves"). A softplus ramp is monotone too, but
+    passes forward flow against a reverse gradient (it pumps).
 
     Parameters
     ----------
@@ -117,7 +132,7 @@ def smooth_diode(dp, resistance, w, leak=1e-3):
     resistance : float or casadi expression
         Forward resistance, in pressure per flow (antig: mmHg s/mL).
     w : float or casadi expression
-        Width of the opening switch, in the unit of ``dp`` (> 0).
+        Opening width: the valve opens fully over 0 < dp < w, in the unit of ``dp`` (> 0).
     leak : float, optional
         Backward conductance as a fraction of the forward one (default 1e-3).
 
@@ -126,5 +141,10 @@ def smooth_diode(dp, resistance, w, leak=1e-3):
     float, ndarray or casadi expression
         Flow, in the unit of ``dp / resistance`` (antig: mL/s); positive forward.
     """
-    s = smooth_step(dp, w)
-    return dp / resistance * (leak + (1 - leak) * s)
+    if _sym(dp, w):
+        t = ca.fmin(ca.fmax(dp / w, 0), 1)
+        ramp = w * (t**3 - t**4 / 2) + ca.fmax(dp - w, 0)
+    else:
+        t = np.clip(dp / w, 0, 1)
+        ramp = w * (t**3 - t**4 / 2) + np.maximum(dp - w, 0)
+    return (leak * dp + (1 - leak) * ramp) / resistance

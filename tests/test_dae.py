@@ -399,8 +399,9 @@ def test_vagal_path_is_fast_and_shares_the_static_curve(spec):
 def test_venous_valve_width_parameter(dae):
     """``valves.width`` (free) is the opening width of the venous valves' smooth diode:
     at its default the DAE is the baked-in one, and at 2 mmHg the popliteal valve passes
-    the flow the diode law Q = dp/R (leak + (1 - leak) (1 + tanh(dp / 2w)) / 2) gives for the
-    same pressure drop (dp recovered from the flow at the model's width by root finding)."""
+    the flow the diode law Q = (leak dp + (1 - leak) h(dp)) / R gives for the same pressure
+    drop (h: 0 closed, w (t^3 - t^4/2) with t = dp/w while opening, dp - w/2 open; dp
+    recovered from the flow at the model's width by root finding)."""
     from scipy.optimize import brentq
 
     from antig.model.dae import VALVE_WIDTH_PARAM
@@ -412,15 +413,16 @@ def test_venous_valve_width_parameter(dae):
     leak = 1e-3  # antig.smooth.smooth_diode's default backward fraction
 
     def diode(dp, w):
-        return dp / R * (leak + (1 - leak) * 0.5 * (1 + math.tanh(dp / (2 * w))))
+        t = min(max(dp / w, 0.0), 1.0)
+        return (leak * dp + (1 - leak) * (w * (t**3 - t**4 / 2) + max(dp - w, 0.0))) / R
 
     f0 = dae.output_function(["q_popliteal_vein"])
     fw = dw.output_function(["q_popliteal_vein"])
     p_w = [n for n in dw.p_names if n != VALVE_WIDTH_PARAM]
     assert p_w == dae.p_names  # the extra parameter is the only difference
     i_calf = dae.index("x", "V_ven_calf")
-    # the calf veins around rest, the valve open forward (dp > 0: there the diode law is
-    # monotone in dp, so the root is unique) and from deep in its bend to past it
+    # the calf veins around rest, the valve open forward (the diode law is monotone in dp,
+    # so the root is unique) and from deep in its bend to past it
     for dv in (-2.0, -1.0, 0.0, 2.0, 5.0):
         x = np.asarray(dae.x_rest, dtype=float).copy()
         x[i_calf] += dv

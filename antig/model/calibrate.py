@@ -13,13 +13,21 @@ chosen radius and length). The reference model was calibrated with these functio
    target.
 
 ``docs/calibration.md`` records the targets, their sources and the resulting numbers;
-``tests/test_calibration.py`` re-derives them from the model file.
+``tests/test_calibration.py`` re-derives them from the model file. After a change to the
+model's equations that moves its resting state, ``python -m antig.model.calibrate
+models/reference-adult.toml --write`` re-runs the calibration from the targets the file
+states and rewrites its fitted numbers (:func:`recalibrate_file`).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import os
+import re
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 from scipy.optimize import brentq
 
@@ -33,6 +41,9 @@ __all__ = [
     "vessel_count",
     "sphere_stiffness_for",
     "group_compliance",
+    "calibrate_model",
+    "file_targets",
+    "recalibrate_file",
 ]
 
 
@@ -268,8 +279,11 @@ def calibrate_model(spec, volume_targets: dict[str, float], group_compliance_tar
 
     from .dae import build_dae
 
+    guess = None
     for _ in range(iterations):
-        dae = build_dae(spec)
+        # Newton from the previous round's resting state: the generic start can miss it
+        dae = build_dae(spec, rest_guess=guess)
+        guess = (dae.x_rest, dae.z_rest, float(dae.p_values[dae.index("p", "reflex.p_set")]))
         y = dict(zip(dae.outputs, [float(v) for v in dae.output_function()(0, dae.x_rest, dae.z_rest, dae.u_rest(), dae.p_values).nonzeros()]))
         walls_new = dict(spec.walls)
         comps = dict(spec.compartments)
@@ -305,3 +319,143 @@ def calibrate_model(spec, volume_targets: dict[str, float], group_compliance_tar
         if change < tol:
             break
     return spec, report
+
+
+#: a calibrated compartment's n_vessels source: "[C] <volume> mL at the resting <p> mmHg transmural"
+_VOLUME_SOURCE = re.compile(r"\[C\] ([0-9.]+) mL at the resting (-?[0-9.]+) mmHg transmural")
+#: a calibrated wall group's B source: "[C] ... <compliance> mL/mmHg ..."
+_COMPLIANCE_SOURCE = re.compile(r"\[C\][^\"]*? ([0-9.]+) mL/mmHg")
+
+
+def _sections(text: str) -> dict[str, tuple[int, int]]:
+    """TOML table name -> (start, end) character span of its body."""
+    heads = [(m.group(1), m.start(), m.end()) for m in re.finditer(r"^\[([^\]\n]+)\]\s*$", text, re.M)]
+    return {name: (end, heads[i + 1][1] if i + 1 < len(heads) else len(text))
+            for i, (name, _, end) in enumerate(heads)}
+
+
+def file_targets(text: str) -> tuple[dict[str, float], dict[str, float]]:
+    """The calibration targets a model file states in its ``source`` fields.
+
+    Parameters
+    ----------
+    text : str
+        The model file (TOML).
+
+    Returns
+    -------
+    volume_targets : dict of str to float
+        Compartment -> resting volume (mL), from ``n_vessels`` sources "[C] <V> mL at
+        the resting <p> mmHg transmural".
+    group_compliance_targets : dict of str to float
+        Wall group -> total compliance (mL/mmHg), from ``B`` sources "[C] ... <C>
+        mL/mmHg" (groups whose B was fitted).
+    """
+    vol, comp = {}, {}
+    for name, (a, b) in _sections(text).items():
+        body = text[a:b]
+        m = re.search(r"^n_vessels = \{[^\n]*\}", body, re.M)
+        if name.startswith("compartments.") and m and _VOLUME_SOURCE.search(m.group(0)):
+            vol[name.split(".", 1)[1]] = float(_VOLUME_SOURCE.search(m.group(0)).group(1))
+        m = re.search(r"^B = \{[^\n]*\}", body, re.M)
+        if name.startswith("walls.") and m and _COMPLIANCE_SOURCE.search(m.group(0)):
+            comp[name.split(".", 1)[1]] = float(_COMPLIANCE_SOURCE.search(m.group(0)).group(1))
+    return vol, comp
+
+
+def recalibrate_file(path, write: bool = False, tol: float = 1e-10) -> dict:
+    """Re-run :func:`calibrate_model` from the targets ``path`` states; optionally rewrite it.
+
+    Only the fitted numbers change: each calibrated wall group's ``B`` value, each
+    calibrated compartment's ``n_vessels`` value (9 significant digits, as written) and
+    the resting transmural pressure its source states (0.1 mmHg). The file is replaced
+    atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        A model file (``models/reference-adult.toml``).
+    write : bool
+        Rewrite the file (default: only report).
+    tol : float
+        Relative change of the vessel counts at which the iteration stops.
+
+    Returns
+    -------
+    dict
+        :func:`calibrate_model`'s report, plus ``"changed"``: each rewritten number, old
+        and new.
+
+    Raises
+    ------
+    ValueError
+        When the file states no targets, or a group's target is out of reach.
+    SteadyStateError
+        When a round's model has no resting state.
+    """
+    from . import load_model
+
+    path = Path(path)
+    text = path.read_text()
+    vol, comp = file_targets(text)
+    if not vol or not comp:
+        raise ValueError(f"{path}: states no calibration targets ([C] sources of n_vessels and B)")
+    spec, report = calibrate_model(load_model(path), vol, comp, iterations=60, tol=tol)
+    changed = {}
+    spans = _sections(text)
+    edits = []  # (start, end, replacement) in the original text
+    for g in comp:
+        a, b = spans[f"walls.{g}"]
+        m = re.search(r"^B = \{ value = ([^,]+),", text[a:b], re.M)
+        new = f"{spec.walls[g].B:.9g}"
+        changed[f"walls.{g}.B"] = (float(m.group(1)), float(new))
+        edits.append((a + m.start(1), a + m.end(1), new))
+    for n in vol:
+        a, b = spans[f"compartments.{n}"]
+        m = re.search(r"^n_vessels = \{ value = ([^,]+),[^\n]*?at the resting (-?[0-9.]+) mmHg", text[a:b], re.M)
+        new = f"{spec.compartments[n].n_vessels:.9g}"
+        p_new = f"{report['compartments'][n]['operating_pressure_mmHg']:.1f}"
+        changed[f"compartments.{n}.n_vessels"] = (float(m.group(1)), float(new))
+        changed[f"compartments.{n}.resting_ptm_mmHg"] = (float(m.group(2)), float(p_new))
+        edits += [(a + m.start(1), a + m.end(1), new), (a + m.start(2), a + m.end(2), p_new)]
+    for a, b, new in sorted(edits, reverse=True):
+        text = text[:a] + new + text[b:]
+    if write:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+    return {**report, "changed": changed}
+
+
+def main(argv=None) -> int:
+    """``python -m antig.model.calibrate MODEL.toml [--write]``: print old -> new numbers.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    ap = argparse.ArgumentParser(prog="python -m antig.model.calibrate",
+                                 description="Re-run the wall and geometry calibration from the targets a model file states.")
+    ap.add_argument("model", type=Path)
+    ap.add_argument("--write", action="store_true", help="rewrite the file's fitted numbers (atomically)")
+    a = ap.parse_args(argv)
+    rep = recalibrate_file(a.model, write=a.write)
+    for k, (old, new) in rep["changed"].items():
+        print(f"{k:45s} {old:>14.9g} -> {new:<14.9g}{'' if old == new else '  changed'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -275,7 +275,8 @@ def free_parameter_names(spec: ModelSpec) -> list[str]:
     return sorted(_assemble(spec, "beat-averaged", (), myogenic_ref=None)[1].known)
 
 
-def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str, ...] = ()) -> CirculationDAE:
+def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str, ...] = (),
+              rest_guess=None) -> CirculationDAE:
     """Assemble the circulation of ``spec`` into a CasADi DAE and find its resting state.
 
     Parameters
@@ -288,6 +289,9 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     free : tuple of str
         Further model numbers to expose as parameters (see :func:`free_parameter_names`);
         the wall constants are always parameters.
+    rest_guess : tuple of (x0, z0, p_set), optional
+        A starting point for the resting-state Newton solve (:func:`antig.model.steady.rest_state`),
+        e.g. the resting state of a nearby model (the calibration's iterations).
 
     Returns
     -------
@@ -316,11 +320,11 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
             f"unknown free parameter(s) {', '.join(unknown)}; valid names: "
             f"{', '.join(sorted(params.known))}"
         )
-    x_a, z_a, _ = rest_state(base0)
+    x_a, z_a, _ = rest_state(base0, guess=rest_guess)
     refs = _myogenic_references(spec, base0, x_a, z_a)
     dae, _ = _assemble(spec, fidelity, free, myogenic_ref=refs)
     base = dae if fidelity == "beat-averaged" else _assemble(spec, "beat-averaged", free, myogenic_ref=refs)[0]
-    x0, z0, p_set = rest_state(base)
+    x0, z0, p_set = rest_state(base, guess=rest_guess)
     i_set = dae.index("p", "reflex.p_set")
     dae.p_values[i_set] = p_set
     if fidelity == "beat-averaged":

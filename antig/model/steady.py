@@ -20,6 +20,8 @@ __all__ = ["SteadyStateError", "rest_state", "volume_guess"]
 
 #: transmural pressures (mmHg) used to guess the volumes before Newton's method
 _GUESS_MMHG = {"artery": 95.0, "vein": 3.0, "pulmonary": 10.0}
+#: forward pressure drop along the veins in that guess, mmHg per cm from heart level
+_VENOUS_DROP_MMHG_PER_CM = 0.05
 
 
 class SteadyStateError(ValueError):
@@ -124,6 +126,12 @@ def rest_state(dae, tol: float = 1e-10, guess=None):
             c = spec.compartments[n[2:]]
             # guess: the kind's typical pressure at heart level plus the 1-G column
             p_guess = _GUESS_MMHG[c.kind] - rho_g * c.height
+            if c.kind == "vein":
+                # veins drain towards the heart: a forward drop along the column (0.05
+                # mmHg per cm from heart level) starts the venous valves open; from equal
+                # hydrostatic-corrected pressures they sit at their closed corner, where
+                # Newton's first steps see only their leak
+                p_guess += _VENOUS_DROP_MMHG_PER_CM * abs(c.height)
             x_guess[k] = volume_guess(c, spec.walls.get(c.wall) if c.wall else None, p_guess)
         elif n.startswith("baro_"):
             x_guess[k] = 90.0

@@ -85,7 +85,7 @@ import scipy.sparse as sp
 from .. import units
 from ..model import suit as suit_laws
 from ..model.dae import CirculationDAE
-from ..model.steady import rest_state
+from ..model.steady import SteadyStateError, rest_state
 from ..profiles import GProfile
 from ..simulate import input_expressions
 from .derivatives import StructuredDerivatives, _to_casadi, compiled, point_functions
@@ -785,9 +785,27 @@ def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE
     if unknown:
         raise KeyError(f"unknown model parameter(s) {', '.join(unknown)}; parameters: {', '.join(dae.p_names)}")
     d2 = dae.with_parameters(**{k: float(v) for k, v in params.items()})
-    # Newton from the nominal resting state: near it for nearby parameter values
+    # Newton from the nominal resting state: near it for nearby parameter values. When a
+    # full Newton step misses (the valves' closed branch can throw it far), walk to the new
+    # values in 2, 4, then 8 equal parameter steps, each started from the last state.
     p_set0 = float(dae.p_values[dae.index("p", "reflex.p_set")])
-    x0, z0, p_set = rest_state(d2, guess=(dae.x_rest, dae.z_rest, p_set0))
+    guess = (dae.x_rest, dae.z_rest, p_set0)
+    try:
+        x0, z0, p_set = rest_state(d2, guess=guess)
+    except SteadyStateError:
+        nominal = {k: float(dae.p_values[dae.index("p", k)]) for k in params}
+        for steps in (2, 4, 8):
+            try:
+                g = guess
+                for j in range(1, steps + 1):
+                    dj = dae.with_parameters(**{k: nominal[k] + j / steps * (float(v) - nominal[k])
+                                                for k, v in params.items()})
+                    g = rest_state(dj, guess=g)
+                x0, z0, p_set = g
+                break
+            except SteadyStateError:
+                if steps == 8:
+                    raise
     if "reflex.p_set" not in params:
         d2.p_values[dae.index("p", "reflex.p_set")] = p_set
     return replace(d2, x_rest=np.asarray(x0), z_rest=np.asarray(z0))
