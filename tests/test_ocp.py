@@ -335,6 +335,28 @@ def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
 
 
 @pytest.mark.slow
+def test_gor_9g_optimum_is_mesh_converged(shipped):
+    """gor-9g-bladders has several local optima (leg-squeeze patterns), and cold solves on
+    different grids reach different ones (docs/optimisation.md: 22 769 kPa^2 s at 200
+    intervals, 19 949 at 400, 2026-12-18). Mesh convergence of ONE optimum: the shipped
+    grid's schedule seeds a solve on twice the intervals, and that optimum's schedule seeds
+    a solve back on the shipped grid; the two must agree to 1 % in re-simulated effort
+    (measured 19 920 and 20 047, 0.64 %)."""
+    from antig.ocp.solve import ProtectionOCP
+
+    res = _solve_shipped(shipped, "gor-9g-bladders")
+    n = res.solver["intervals"]
+    path = ROOT / "problems" / "gor-9g-bladders.toml"
+    fine = ProtectionOCP(load_optimization_problem(path, 2 * n)).solve(initial_guess=res.schedule)
+    back = ProtectionOCP(load_optimization_problem(path, n)).solve(initial_guess=fine.schedule)
+    for r in (fine, back):
+        assert r.status == "optimal", r.solver
+        assert r.solver["valve_width_mmHg"] == 0.5 and r.solver["homotopy"] == []  # solved directly
+        assert r.min_margin_mmHg >= -0.5
+    assert abs(fine.effort_kPa2_s - back.effort_kPa2_s) / fine.effort_kPa2_s < 0.01
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ror-7g", "sacm"])
 def test_optimum_keeps_the_margin_where_the_standard_valve_fails(shipped, name):
     res = _solve_shipped(shipped, name)
