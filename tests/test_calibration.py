@@ -71,3 +71,41 @@ def test_ventricle_corners(rest):
     r2 = lv.radius + lv.thickness
     assert walls.ventricle_pressure_from_volume(120.0, lv.radius, r2, w.A, w.B) == pytest.approx(10.0, rel=2e-3)
     assert walls.ventricle_pressure_from_volume(50.0, lv.radius, r2, w.A, w.B_systole) == pytest.approx(100.0, rel=2e-3)
+
+
+def test_model_file_is_at_its_calibration_fixed_point():
+    """Re-running the calibration from the targets the file states (python -m
+    antig.model.calibrate) changes no fitted number: B and the vessel counts by less than
+    1e-6 relative (one refit round from the file's resting state), the quoted resting
+    pressures (0.1 mmHg) not at all. Fails when an equation change moves the resting state
+    without a recalibration (as the valve-law change did: 1.6e-3)."""
+    from antig.model.calibrate import recalibrate_file
+
+    rep = recalibrate_file(load_model().file, tol=1e-6)
+    assert len(rep["changed"]) == 2 + 2 * 13  # two groups, 13 calibrated compartments
+    for key, (old, new) in rep["changed"].items():
+        if key.endswith("resting_ptm_mmHg"):
+            assert new == old, key
+        else:
+            assert new == pytest.approx(old, rel=1e-6), key
+
+
+@pytest.mark.slow
+def test_recalibrate_file_rewrites_only_the_fitted_numbers(tmp_path):
+    """--write on a copy with one vessel count off by 1 %: the count returns to the
+    calibrated one (1e-6), and every other line of the file is unchanged. (Slow: the
+    rest-state / refit rounds converge linearly, ~100 s.)"""
+    from antig.model.calibrate import recalibrate_file
+
+    src = load_model().file
+    text = src.read_text()
+    old = re.search(r"(\[compartments\.ven_calf\][^\[]*?n_vessels = \{ value = )([0-9.]+)", text)
+    bad = text[:old.start(2)] + f"{float(old.group(2)) * 1.01:.9g}" + text[old.end(2):]
+    copy = tmp_path / "reference-adult.toml"
+    copy.write_text(bad)
+    recalibrate_file(copy, write=True, tol=1e-8)
+    new_text = copy.read_text()
+    assert load_model(copy).compartments["ven_calf"].n_vessels == pytest.approx(float(old.group(2)), rel=1e-6)
+    differ = [(a, b) for a, b in zip(text.splitlines(), new_text.splitlines()) if a != b]
+    assert len(text.splitlines()) == len(new_text.splitlines())
+    assert all(a.startswith(("n_vessels = { value = ", "B = { value = ")) for a, _ in differ)
