@@ -7,6 +7,7 @@ active-set step when that is shorter: near an active-set change the schedule ben
 sharply and the O(h^2) truncation of a 1e-3 step reached 6e-4 on ror-7g (arterial A,
 active set held over 6 %), at 3e-4 it is ~5e-5 while the re-solve noise (IPOPT tolerance
 1e-10 over a 3e-4 step) stays ~1e-6: agreement 1e-3 asked where the active set holds.
+ror-7g now uses IPOPT at 1e-12 and a 3e-3 step (its fixture says why).
 """
 
 from __future__ import annotations
@@ -22,15 +23,14 @@ from antig.sensitivity.optimal import check_by_resolves, optimal_sensitivity
 pytestmark = pytest.mark.slow
 
 
-def _check_agreement(sens, check, du: bool = True):
+def _check_agreement(sens, check):
     for j, name in enumerate(sens.names):
         c = check[name]
         assert sens.kkt.valid[j], (name, sens.kkt.reasons[j])
         assert all(s == "Solve_Succeeded" for s in c["statuses"]), name
         assert c["rel_err_dJ"] < 1e-3, (name, c)
         assert c["rel_err_dJ_envelope"] < 1e-3, (name, c)
-        if du:
-            assert c["rel_err_du"] < 1e-3, (name, c)
+        assert c["rel_err_du"] < 1e-3, (name, c)
         # the chain rule and the envelope theorem agree far better than the FD check
         assert sens.dJ[j] == pytest.approx(sens.dJ_envelope[j], rel=1e-5)
     d = sens.kkt.diagnostics
@@ -39,25 +39,22 @@ def _check_agreement(sens, check, du: bool = True):
 
 @pytest.fixture(scope="module")
 def ror():
-    sens = optimal_sensitivity("ror-7g", params="walls.arteries.A,walls.veins.B", intervals=20,
-                               fixed_schedule_margin=True)
-    return sens, check_by_resolves(sens, rel_step=3e-4, band=None)
+    # IPOPT at 1e-12 and a 3e-3 step (still inside a quarter of the predicted active-set
+    # step): since the C2 valve law (2026-12-18) the re-solves' noise at 1e-10 over a
+    # 3e-4 step reached 2.4e-2 of du*/dp's peak (arteries A; it grew as the step shrank:
+    # 0.12 at 1e-4, 0.57 at 3e-5, i.e. noise, not the KKT derivative). At 1e-12 and 3e-3
+    # du*/dp agrees to 8.8e-5 (A) and 1.0e-4 (veins B), dJ*/dp to 1.6e-5 and 3.4e-5.
+    import antig.sensitivity.optimal as so
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(so, "SENSITIVITY_TOL", 1e-12)
+        sens = optimal_sensitivity("ror-7g", params="walls.arteries.A,walls.veins.B", intervals=20,
+                                   fixed_schedule_margin=True)
+        return sens, check_by_resolves(sens, rel_step=3e-3, band=None)
 
 
 def test_ror_7g_post_optimal_matches_resolves(ror):
-    """dJ*/dp (chain rule and envelope), the KKT checks; du*/dp: the next test."""
-    _check_agreement(*ror, du=False)
-
-
-@pytest.mark.xfail(strict=False, reason=(
-    "since the C2 valve law (2026-12-18) du*/dp on ror-7g (20 intervals) differs from the "
-    "re-solves by 2.4e-2 (arteries A) and 1.9e-3 (veins B) of its peak, over the 1e-3 asked; "
-    "the A error grows as the step shrinks (0.024, 0.12, 0.57 at 3e-4, 1e-4, 3e-5: re-solve "
-    "noise) and is 1.3e-3 at 3e-3; dJ*/dp still agrees to 3e-5 (docs/sensitivity.md)"))
-def test_ror_7g_du_matches_resolves(ror):
-    sens, check = ror
-    for name in sens.names:
-        assert check[name]["rel_err_du"] < 1e-3, (name, check[name])
+    _check_agreement(*ror)
 
 
 def test_ror_7g_fixed_schedule_margin_matches_resimulation(ror):
