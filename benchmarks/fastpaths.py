@@ -1,10 +1,12 @@
 """The fast-path variants of the antig solve that the ``solve`` benchmark compares.
 
-Each variant is one change against ``default`` (what ``antig solve`` does: structured exact
+Each variant is one change against ``default`` (what ``antig solve`` does: "auto" exact
 derivatives -- per-collocation-point SX Jacobian and Hessian mapped over the points and
-assembled by constant sparse maps, :mod:`antig.ocp.derivatives` -- IPOPT + MUMPS,
-``mu_strategy adaptive``, ``perturb_always_cd``, initial guess from a simulation of the
-standard G-valve). The hooks are ``build_transcription(..., parallelization=)`` and
+assembled by constant sparse maps, :mod:`antig.ocp.derivatives`, compiled to C from 200
+intervals on -- IPOPT + MUMPS without MUMPS's scaling, ``mu_strategy adaptive``,
+``perturb_always_cd``, initial guess from a simulation of the standard G-valve). Every
+benchmark case starts with an empty compile cache (``solve_worker``), as a first-time
+user does. The hooks are ``build_transcription(..., parallelization=)`` and
 ``make_solver(tr, options=, derivatives=)``.
 """
 
@@ -16,8 +18,12 @@ __all__ = ["VARIANTS"]
 
 #: name -> what changes (keys: description, solver_options, parallelization, derivatives, guess)
 VARIANTS: dict[str, dict[str, Any]] = {
-    "default": {"description": "antig solve: structured derivatives (SX VM), map serial, exact Hessian, "
-                               "mu adaptive, perturb_always_cd, standard-valve guess"},
+    "default": {"description": "antig solve: auto derivatives (structured; compiled from 200 intervals), "
+                               "map serial, exact Hessian, mu adaptive, perturb_always_cd, no MUMPS "
+                               "scaling, standard-valve guess"},
+    "structured": {"description": "structured derivatives on CasADi's SX virtual machine at every size "
+                                  "(never compiled)",
+                   "derivatives": "structured"},
     "automatic": {"description": "CasADi's automatic derivatives of the whole MX NLP (the path without "
                                  "structured derivatives)",
                   "derivatives": "automatic"},
@@ -28,6 +34,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
                "derivatives": "automatic", "solver_options": {"expand": True}},
     "thread": {"description": "Function.map over collocation points with 'thread' (2 threads)",
                "parallelization": "thread"},
+    "mumps-scaling": {"description": "MUMPS's automatic scaling (mumps_scaling 77, IPOPT's default) "
+                                     "instead of none",
+                      "solver_options": {"ipopt.mumps_scaling": 77}},
     "mumps-auto": {"description": "MUMPS choosing its own ordering (mumps_pivot_order 7) instead of METIS (5)",
                    "solver_options": {"ipopt.mumps_pivot_order": 7}},
     "lbfgs": {"description": "limited-memory Hessian (L-BFGS) instead of the exact Hessian",

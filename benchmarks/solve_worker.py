@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -81,7 +84,7 @@ def run_antig(a) -> dict:
         t1 = time.perf_counter()
         tr = build_transcription(dae, prob.profile, st, t0, t_end, parallelization=var.get("parallelization", "serial"))
         t2 = time.perf_counter()
-        S = make_solver(tr, options=opts, derivatives=var.get("derivatives", "structured"))
+        S = make_solver(tr, options=opts, derivatives=var.get("derivatives", "auto"))
         t3 = time.perf_counter()
         c3 = time.process_time()
         P = tr.parameter_vector()
@@ -100,7 +103,8 @@ def run_antig(a) -> dict:
                "return_status": s.get("return_status"), "success": bool(s.get("success")),
                "objective_kPa2_s": float(sol["f"]) * tr.info["J_ref"],
                "function_eval_s": float(sum(fe.values())), "function_eval_by_kind_s": fe,
-               "t_wall_total_s": float(s.get("t_wall_total", float("nan")))}
+               "t_wall_total_s": float(s.get("t_wall_total", float("nan"))),
+               "derivatives": tr.resolved_derivatives(var.get("derivatives", "auto"))}
         reps.append(rep)
         if k == 0:
             out.update(n_variables=tr.n_w, n_constraints=int(tr.n_g))
@@ -233,12 +237,21 @@ def main(argv=None) -> int:
     ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
     ap.add_argument("--cap", type=float, default=300.0, help="scipy: CPU-time cap, s")
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
+    ap.add_argument("--keep-cache", action="store_true",
+                    help="use the user's compiled-derivative cache instead of a fresh, empty one")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
+    if not a.keep_cache:
+        # a first-time user has no compiled point functions: every case starts with an
+        # empty cache, so its first repeat pays any compile and later repeats load it
+        os.environ["ANTIG_CACHE_DIR"] = tempfile.mkdtemp(prefix="antig-bench-cache-")
     run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
            "sensitivity": run_sensitivity, "pulsatile": run_pulsatile}[a.method]
     out = run(a)
     out["peak_rss_mb"] = peak_rss_mb()
+    out["compile_cache"] = "user" if a.keep_cache else "fresh"
+    if not a.keep_cache:
+        shutil.rmtree(os.environ["ANTIG_CACHE_DIR"], ignore_errors=True)
     a.out.write_text(json.dumps(out, indent=1))
     return 0
 

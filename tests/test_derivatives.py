@@ -138,7 +138,7 @@ def test_problem_file_selects_the_mode():
 
     op = load_optimization_problem("ror-7g", 5, overrides={"solver.derivatives": "compiled"})
     assert op.settings.derivatives == "compiled"
-    assert load_optimization_problem("ror-7g", 5).settings.derivatives == "structured"
+    assert load_optimization_problem("ror-7g", 5).settings.derivatives == "auto"
     with pytest.raises(ProblemFileError, match="derivatives"):
         load_optimization_problem("ror-7g", 5, overrides={"solver.derivatives": "fast"})
 
@@ -159,3 +159,29 @@ def test_pulsatile_maneuver_is_rejected():
 
     with pytest.raises(ProblemFileError, match="maneuver-limit problems use 'beat-averaged'"):
         load_optimization_problem("max-plateau", overrides={"fidelity": "pulsatile"})
+
+
+def test_auto_compiles_only_when_it_pays(setup, tmp_path, monkeypatch):
+    """"auto": structured below COMPILE_FROM_INTERVALS with nothing cached; compiled from
+    that size on, or at any size once the library is cached; structured without a compiler."""
+    from antig.ocp import derivatives, transcription
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    op, dae, t0, t_end = setup
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    assert tr.N < transcription.COMPILE_FROM_INTERVALS
+    assert tr.resolved_derivatives("auto") == "structured"
+    assert tr.resolved_derivatives("structured") == "structured"
+    # the size rule, without building a 200-interval NLP: lower the threshold to this N
+    monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", tr.N)
+    assert tr.resolved_derivatives("auto") == "compiled"
+    monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", tr.N + 1)
+    assert tr.resolved_derivatives("auto") == "structured"
+    if derivatives.c_compiler() is not None:
+        tr.derivative_options("compiled")  # compiles into the (empty) cache
+        assert list(derivatives.cache_dir().glob("point_*.so"))
+        assert tr.resolved_derivatives("auto") == "compiled"
+    monkeypatch.setattr(transcription, "c_compiler", lambda: None)
+    assert tr.resolved_derivatives("auto") == "structured"
+    with pytest.raises(ValueError, match="unknown derivatives 'fast'"):
+        tr.resolved_derivatives("fast")

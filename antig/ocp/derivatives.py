@@ -42,7 +42,12 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["PointFunctions", "point_functions", "StructuredDerivatives", "compiled", "cache_dir"]
+__all__ = ["PointFunctions", "point_functions", "StructuredDerivatives", "compiled", "is_compiled", "c_compiler",
+           "cache_dir", "COMPILE_FLAGS"]
+
+#: gcc flags of "compiled" derivatives: -O1 compiles the reference model's 2.2 MB of
+#: generated C in ~12 s; the library is cached, so the flags are part of the cache key
+COMPILE_FLAGS = ("-O1",)
 
 
 @dataclass
@@ -356,7 +361,49 @@ def cache_dir() -> Path:
     return Path(root) / "compiled"
 
 
-def compiled(pf: PointFunctions, flags: tuple[str, ...] = ("-O1",), verbose: bool = False) -> PointFunctions:
+def c_compiler() -> str | None:
+    """The C compiler that "compiled" derivatives use.
+
+    Returns
+    -------
+    str or None
+        The path of ``$CC`` (default gcc), else of cc; None when neither is found.
+    """
+    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+
+
+def _library(pf: PointFunctions, flags: tuple[str, ...]) -> tuple[str, Path]:
+    """The generated C source of ``pf`` and the cache path of its compiled library."""
+    gen = ca.CodeGenerator("antig_point", {"with_header": False})
+    for fn in (pf.r, pf.jac, pf.hess):
+        gen.add(fn)
+    src = gen.dump()
+    key = hashlib.sha256((src + "|" + " ".join(flags)).encode()).hexdigest()[:20]
+    return src, cache_dir() / f"point_{key}.so"
+
+
+def is_compiled(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS) -> bool:
+    """Whether the compiled library of ``pf`` is already in the disk cache.
+
+    Generating the source to hash takes ~0.25 s for the reference model (compiling it
+    ~12 s), so asking is cheap.
+
+    Parameters
+    ----------
+    pf : PointFunctions
+        SX point functions (from :func:`point_functions`).
+    flags : tuple of str
+        Compiler flags (part of the cache key).
+
+    Returns
+    -------
+    bool
+        True when :func:`compiled` would load the library instead of compiling it.
+    """
+    return _library(pf, flags)[1].exists()
+
+
+def compiled(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS, verbose: bool = False) -> PointFunctions:
     """The point functions compiled to C (gcc), loaded from the disk cache when present.
 
     The cache key is the SHA-256 of the generated C source and the compiler flags, so any
@@ -381,20 +428,15 @@ def compiled(pf: PointFunctions, flags: tuple[str, ...] = ("-O1",), verbose: boo
     Raises
     ------
     RuntimeError
-        If no C compiler is found (``$CC``, default ``gcc``, then ``cc``).
+        If no C compiler is found (:func:`c_compiler`).
     subprocess.CalledProcessError
         If the compiler fails.
     """
-    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    cc = c_compiler()
     if cc is None:
         raise RuntimeError("no C compiler (gcc/cc) found for compiled derivatives")
-    gen = ca.CodeGenerator("antig_point", {"with_header": False})
-    for fn in (pf.r, pf.jac, pf.hess):
-        gen.add(fn)
-    src = gen.dump()
-    key = hashlib.sha256((src + "|" + " ".join(flags)).encode()).hexdigest()[:20]
-    d = cache_dir()
-    so = d / f"point_{key}.so"
+    src, so = _library(pf, flags)
+    d = so.parent
     if not so.exists():
         d.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=d) as tmp:

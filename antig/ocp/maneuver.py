@@ -616,7 +616,7 @@ def solve_maneuver(op, verbose: bool = False):
               "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
               "build_time_s": build_s, "solve_time_s": None, "intervals": st.intervals,
               "transcription": "collocation (G knots as a control, antig.ocp.transcription.collocate)",
-              "derivatives": st.derivatives, "n_variables": tr.n_w, "n_constraints": tr.n_g}
+              "derivatives": tr.resolved_derivatives(st.derivatives), "n_variables": tr.n_w, "n_constraints": tr.n_g}
     say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {time.perf_counter() - ts:.1f} s")
     w = np.array(sol["x"]).ravel()
 

@@ -452,7 +452,7 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         _fail(path, "[solver] key 'initial_guess'", "maneuver-limit problems start from their own guess")
     if maneuver is not None and tr != "collocation":
         _fail(path, "[solver] key 'transcription'", f"{tr!r}: maneuver-limit problems use 'collocation'")
-    der = sol.get("derivatives", "structured")
+    der = sol.get("derivatives", "auto")
     if der not in DERIVATIVE_MODES:
         _fail(path, "[solver] key 'derivatives'", f"{der!r} is not one of {', '.join(DERIVATIVE_MODES)}")
     st.derivatives = der
@@ -910,6 +910,7 @@ class ProtectionOCP:
                   "initial_guess": (None if warm_start is not None else
                                     guess if isinstance(guess, str) else guess.source or "schedule"),
                   "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g,
+                  "derivatives": tr.resolved_derivatives(st.derivatives),
                   # the venous valves' opening width of the NLP (the model's unless the
                   # homotopy stopped short of it); baselines and re-simulations use the model's
                   "valve_width_mmHg": (VALVE_WIDTH_MMHG if i_w is None else float(P[tr.ix_p_model][i_w])),

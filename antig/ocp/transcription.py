@@ -88,7 +88,7 @@ from ..model.dae import CirculationDAE
 from ..model.steady import SteadyStateError, rest_state
 from ..profiles import GProfile
 from ..simulate import input_expressions
-from .derivatives import StructuredDerivatives, _to_casadi, compiled, point_functions
+from .derivatives import StructuredDerivatives, _to_casadi, c_compiler, compiled, is_compiled, point_functions
 
 __all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", "collocate",
            "circulation_stage", "effort_of", "make_solver", "U_SCALE_KPA", "CONSTRAINT_SCALE_MMHG",
@@ -98,7 +98,12 @@ DEGREE = 3
 #: IPOPT's acceptable tolerance for multiple shooting (see make_solver)
 SHOOTING_ACCEPTABLE_TOL = 1e-4
 #: how IPOPT gets the NLP derivatives (Transcription.derivative_options)
-DERIVATIVE_MODES = ("structured", "compiled", "automatic")
+DERIVATIVE_MODES = ("auto", "structured", "compiled", "automatic")
+#: "auto" derivatives compile from this many intervals on (or load an already compiled
+#: library at any size). ror-7g at 300 intervals: compiling takes ~12 s and saves ~1.6 ms
+#: per interval and IPOPT iteration (45.7 s -> 7.2 s of function evaluations over 58
+#: iterations), so with ~50 iterations it pays from ~150 intervals on a first run
+COMPILE_FROM_INTERVALS = 200
 #: command scaling (kPa per unit decision)
 U_SCALE_KPA = 10.0
 #: path-constraint scaling (mmHg per unit)
@@ -144,9 +149,11 @@ class OCPSettings:
         its G law when G is a decision); False: no mask pressure.
     transcription : {"collocation", "multiple-shooting"}
         Radau collocation, or multiple shooting (``shooting`` of :func:`collocate`).
-    derivatives : {"structured", "compiled", "automatic"}
+    derivatives : {"auto", "structured", "compiled", "automatic"}
         How IPOPT gets the NLP derivatives (:meth:`Transcription.derivative_options`): the
-        default of :func:`make_solver`.
+        default of :func:`make_solver`. "auto" is "compiled" when that pays (a C compiler and
+        ``COMPILE_FROM_INTERVALS`` intervals or more, or the library already cached),
+        else "structured".
     intervals : int
         Number of intervals N.
     tol : float
@@ -175,7 +182,7 @@ class OCPSettings:
     delay_s: float | None = None  # hardware delay of the suit (None: the model's)
     pressure_breathing: bool = False
     transcription: str = "collocation"
-    derivatives: str = "structured"  # "structured" | "compiled" | "automatic"
+    derivatives: str = "auto"  # "auto" | "structured" | "compiled" | "automatic"
     intervals: int = 150
     tol: float = 1e-6
     max_iter: int = 1000
@@ -483,17 +490,53 @@ class Transcription:
         """
         return np.asarray(w).ravel()[self.ix_u] * self.c_scale[:, None]
 
-    def derivative_options(self, mode: str = "structured", verbose: bool = False) -> dict:
+    def resolved_derivatives(self, mode: str = "auto") -> str:
+        """The derivative mode that ``mode`` means for this NLP ("auto" resolved).
+
+        "auto" is "compiled" when a C compiler is found and either the NLP has
+        ``COMPILE_FROM_INTERVALS`` intervals or more (the compile pays for itself within
+        the first solve) or the point functions' library is already in the disk cache
+        (no compile to pay); otherwise "structured". Without structured derivatives
+        (multiple shooting) every mode is "automatic".
+
+        Parameters
+        ----------
+        mode : {"auto", "structured", "compiled", "automatic"}
+            As in :meth:`derivative_options`.
+
+        Returns
+        -------
+        str
+            "structured", "compiled" or "automatic".
+
+        Raises
+        ------
+        ValueError
+            For a mode not in ``DERIVATIVE_MODES``.
+        """
+        if mode not in DERIVATIVE_MODES:
+            raise ValueError(f"unknown derivatives {mode!r}; expected one of {', '.join(DERIVATIVE_MODES)}")
+        st = self.info.get("structured")
+        if st is None:
+            return "automatic"
+        if mode != "auto":
+            return mode
+        if c_compiler() is not None and (self.N >= COMPILE_FROM_INTERVALS or is_compiled(st.pf)):
+            return "compiled"
+        return "structured"
+
+    def derivative_options(self, mode: str = "auto", verbose: bool = False) -> dict:
         """nlpsol options that give IPOPT the NLP's exact derivatives.
 
         ``mode``: "automatic" (none: CasADi differentiates the whole MX graph);
         "structured" (Jacobian and Hessian assembled from per-point SX derivatives, see
         :mod:`antig.ocp.derivatives`); "compiled" (the same, compiled to C with gcc and
-        cached on disk). Multiple shooting has only "automatic".
+        cached on disk); "auto" (:meth:`resolved_derivatives`). Multiple shooting has only
+        "automatic".
 
         Parameters
         ----------
-        mode : {"structured", "compiled", "automatic"}
+        mode : {"auto", "structured", "compiled", "automatic"}
             As above.
         verbose : bool
             Print the compiler command when "compiled" compiles.
@@ -512,11 +555,10 @@ class Transcription:
         RuntimeError
             For "compiled" without a C compiler (:func:`antig.ocp.derivatives.compiled`).
         """
-        if mode not in DERIVATIVE_MODES:
-            raise ValueError(f"unknown derivatives {mode!r}; expected one of {', '.join(DERIVATIVE_MODES)}")
-        st = self.info.get("structured")
-        if mode == "automatic" or st is None:
+        mode = self.resolved_derivatives(mode)
+        if mode == "automatic":
             return {}
+        st = self.info["structured"]
         key = ("derivative_options", mode)
         if key not in self.info:
             self.info[key] = st.options(compile_c=mode == "compiled", verbose=verbose)
@@ -1671,9 +1713,9 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         it replaces IPOPT's log.
     options : dict, optional
         nlpsol options overriding the defaults and the derivative options.
-    derivatives : {"structured", "compiled", "automatic"}, optional
+    derivatives : {"auto", "structured", "compiled", "automatic"}, optional
         How IPOPT gets the derivatives (:meth:`Transcription.derivative_options`); default
-        ``tr.settings.derivatives`` ("structured" without settings).
+        ``tr.settings.derivatives`` ("auto" without settings).
 
     Returns
     -------
@@ -1702,6 +1744,11 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
         # METIS nested dissection: ~10 % less MUMPS time per iteration than its automatic
         # choice on this banded KKT (ror-7g at 100 and 300 intervals; benchmarks/README.md)
         "ipopt.mumps_pivot_order": 5,
+        # no MUMPS scaling: the NLP is scaled by construction (states, constraints and
+        # commands are O(1)), and MUMPS's automatic scaling, recomputed at every
+        # factorisation, took ~45 % of IPOPT's own time on ror-7g (per iteration 0.26 ->
+        # 0.16 s at 100 intervals, 1.05 -> 0.58 s at 300; benchmarks/README.md)
+        "ipopt.mumps_scaling": 0,
         "print_time": False,
     }
     if tr.info.get("shooting"):
@@ -1716,7 +1763,7 @@ def make_solver(tr: Transcription, verbose: bool = False, warm_start: bool = Fal
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
     if progress is not None:
         opts["iteration_callback"] = progress
-    mode = derivatives or (tr.settings.derivatives if tr.settings else "structured")
+    mode = derivatives or (tr.settings.derivatives if tr.settings else "auto")
     opts.update(tr.derivative_options(mode, verbose))
     opts.update(options or {})
     return ca.nlpsol("solver", "ipopt", tr.nlp, opts)
