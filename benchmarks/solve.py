@@ -4,10 +4,11 @@ Sections (each case runs in its own child process, :mod:`benchmarks.solve_worker
 that its peak memory is its own; all in the same run, so the ratios compare like with
 like on a machine whose load changes):
 
-* **sizes**: antig's default path (what ``antig solve`` does) at 100, 300, 1000 and 3000
-  intervals: build time (transcription + nlpsol set-up), solve time (the IPOPT call),
-  iterations, peak RSS, the share of the solve spent in function evaluation, wall and
-  CPU time; the fitted exponent of solve time against intervals.
+* **sizes**: what ``antig solve`` does (``ProtectionOCP``: DAE, every mesh-sequence
+  level's NLP, any compile; then a cold solve through the mesh sequence) at 100, 300,
+  1000 and 3000 intervals: build time, solve time (IPOPT over all levels), the whole
+  solve call, iterations, peak RSS, wall and CPU time; the fitted exponent of solve time
+  against intervals. ``--no-sequence``: the same without the mesh sequence.
 * **fastpaths**: every variant of :mod:`benchmarks.fastpaths` at one size (300), each a
   single change against ``default``; ratios of solve, build and first-run total.
 * **baselines**: a plain CasADi ``Opti`` formulation and a scipy SLSQP
@@ -50,13 +51,15 @@ def _summary(w: dict) -> dict:
     reps = w.get("repeats", [])
     s: dict[str, Any] = {"status": w.get("status", "ok"), "repeats_done": len(reps)}
     for key in ("build_s", "solve_s", "build_cpu_s", "solve_cpu_s", "function_eval_s", "iterations",
-                "objective_kPa2_s", "transcription_s", "solver_setup_s"):
+                "objective_kPa2_s", "transcription_s", "solver_setup_s", "call_s"):
         vals = [r[key] for r in reps if r.get(key) is not None]
         if vals:
             s[f"{key}_median"] = median(vals)
     if "build_s_median" in s and "solve_s_median" in s:
-        s["first_run_s"] = reps[0]["build_s"] + reps[0]["solve_s"]
-        s["total_median_s"] = s["build_s_median"] + s["solve_s_median"]
+        # the ocp method's whole solve call (baselines, seeds, re-simulation) when recorded
+        whole = "call_s" if "call_s_median" in s else "solve_s"
+        s["first_run_s"] = reps[0]["build_s"] + reps[0][whole]
+        s["total_median_s"] = s["build_s_median"] + s[f"{whole}_median"]
         s["function_eval_share"] = s.get("function_eval_s_median", 0.0) / s["solve_s_median"]
     if reps:
         s["return_status"] = reps[0].get("return_status")
@@ -75,9 +78,9 @@ def _worker(args: list[str], timeout_s: float) -> dict:
 def run_sizes(a, section):
     out = {}
     for N in a.sizes:
-        log(f"[solve] sizes: antig default, {N} intervals ...")
-        w = _worker(["--problem", PROBLEM, "--intervals", str(N), "--repeats", str(a.repeats),
-                     "--budget", str(a.budget)], a.timeout)
+        log(f"[solve] sizes: antig solve (ProtectionOCP, mesh sequence), {N} intervals ...")
+        w = _worker(["--problem", PROBLEM, "--intervals", str(N), "--method", "ocp", "--repeats", str(a.repeats),
+                     "--budget", str(a.budget)] + (["--no-sequence"] if a.no_sequence else []), a.timeout)
         s = _summary(w)
         out[str(N)] = {"summary": s, "raw": w}
         section["sizes"] = out
@@ -346,6 +349,7 @@ def parse_args(argv=None):
     ap.add_argument("--sizes", default=None, help="intervals, comma-separated (default 100,300,1000,3000)")
     ap.add_argument("--fast-size", type=int, default=None, help="intervals of fastpaths/baselines/profile (300)")
     ap.add_argument("--variants", default=",".join(VARIANTS), help="fast-path variants, comma-separated")
+    ap.add_argument("--no-sequence", action="store_true", help="sizes: without the mesh sequence")
     ap.add_argument("--baselines", default="opti,scipy")
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"sections: {','.join(SECTIONS)}")
     ap.add_argument("--controls", type=int, default=25, help="scipy baseline: piecewise-constant controls")

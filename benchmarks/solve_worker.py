@@ -119,6 +119,41 @@ def run_antig(a) -> dict:
     return out
 
 
+def run_ocp(a) -> dict:
+    """What ``antig solve`` does: ProtectionOCP built (all mesh-sequence levels, any compile)
+    and solved cold, ``--repeats`` times; ``--no-sequence`` turns the mesh sequence off."""
+    from antig.ocp.solve import OptimizationProblem, ProtectionOCP
+    from dataclasses import replace
+
+    op, prob, st, dae, t0, t_end = _setup(a.problem, a.intervals)
+    if a.no_sequence:
+        op = OptimizationProblem(prob, replace(st, mesh_sequence=False))
+    reps, started = [], time.perf_counter()
+    out = {"method": "ocp", "intervals": a.intervals, "mesh_sequence": not a.no_sequence}
+    for k in range(a.repeats):
+        c1, t1 = time.process_time(), time.perf_counter()
+        ocp = ProtectionOCP(op)  # with its DAE build, as antig solve
+        c2, t2 = time.process_time(), time.perf_counter()
+        r = ocp.solve()
+        c3, t3 = time.process_time(), time.perf_counter()
+        sv = r.solver
+        reps.append({"build_s": t2 - t1, "build_cpu_s": c2 - c1,
+                     # IPOPT's time over every level; call_s adds the baselines, seeds and
+                     # re-simulations that ProtectionOCP.solve always does
+                     "solve_s": sv["solve_time_s"], "call_s": t3 - t2, "call_cpu_s": c3 - c2,
+                     "solve_cpu_s": c3 - c2, "iterations": sv["iterations"],
+                     "return_status": sv["return_status"], "success": r.status == "optimal",
+                     "objective_kPa2_s": r.objective, "derivatives": sv["derivatives"],
+                     "mesh_sequence": sv["mesh_sequence"]})
+        if k == 0:
+            out.update(n_variables=sv["n_variables"], n_constraints=sv["n_constraints"],
+                       resim_effort_kPa2_s=r.effort_kPa2_s, resim_min_margin_mmHg=r.min_margin_mmHg)
+        if time.perf_counter() - started > a.budget:
+            break
+    out["repeats"] = reps
+    return out
+
+
 def run_resolve(a) -> dict:
     """ProtectionOCP: build once, solve, then warm-started re-solves with changed A, B, profile."""
     from antig.ocp.solve import ProtectionOCP
@@ -227,7 +262,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.solve_worker")
     ap.add_argument("--problem", default="ror-7g")
     ap.add_argument("--intervals", type=int, default=300)
-    ap.add_argument("--method", choices=["antig", "opti", "scipy", "resolve", "sensitivity", "pulsatile"],
+    ap.add_argument("--method", choices=["ocp", "antig", "opti", "scipy", "resolve", "sensitivity", "pulsatile"],
                     default="antig")
     ap.add_argument("--max-iter", type=int, default=200, help="pulsatile: IPOPT iteration cap")
     ap.add_argument("--variant", choices=list(VARIANTS), default="default")
@@ -237,6 +272,7 @@ def main(argv=None) -> int:
     ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
     ap.add_argument("--cap", type=float, default=300.0, help="scipy: CPU-time cap, s")
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
+    ap.add_argument("--no-sequence", action="store_true", help="ocp: without the mesh sequence")
     ap.add_argument("--keep-cache", action="store_true",
                     help="use the user's compiled-derivative cache instead of a fresh, empty one")
     ap.add_argument("--out", type=Path, required=True)
@@ -245,7 +281,7 @@ def main(argv=None) -> int:
         # a first-time user has no compiled point functions: every case starts with an
         # empty cache, so its first repeat pays any compile and later repeats load it
         os.environ["ANTIG_CACHE_DIR"] = tempfile.mkdtemp(prefix="antig-bench-cache-")
-    run = {"antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
+    run = {"ocp": run_ocp, "antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
            "sensitivity": run_sensitivity, "pulsatile": run_pulsatile}[a.method]
     out = run(a)
     out["peak_rss_mb"] = peak_rss_mb()

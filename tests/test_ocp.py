@@ -81,6 +81,57 @@ def test_initial_guess_from_a_schedule_csv(ror, tmp_path):
     assert seeded.solver["iterations"] < res.solver["iterations"]
 
 
+def test_mesh_sequence_reaches_the_cold_optimum_with_fewer_fine_iterations():
+    """``[solver] mesh_sequence`` (default on): 80 intervals are solved on 40 first, and the
+    40-interval optimum's re-simulation starts the 80-interval NLP. ror-7g has one optimum
+    (cold and sequenced solves agree on every grid measured: 46 983.0 kPa^2 s both ways at
+    300 intervals), so the sequenced objective must equal the cold one to IPOPT's
+    tolerance (1e-6 on the O(1) scaled objective: 1e-5 relative allows for both ends),
+    with fewer iterations on the 80-interval grid itself."""
+    from antig.ocp.solve import MESH_SEQUENCE_MIN_INTERVALS, ProtectionOCP
+
+    n = 2 * MESH_SEQUENCE_MIN_INTERVALS
+    seq = ProtectionOCP(load_optimization_problem(ROR, n))
+    cold = ProtectionOCP(load_optimization_problem(ROR, n, overrides={"solver.mesh_sequence": False}))
+    assert seq.sequenced and not cold.sequenced and cold.coarse() is None
+    assert seq.coarse().transcription.N == n // 2 and seq.coarse().coarse() is None
+    r_seq, r_cold = seq.solve(), cold.solve()
+    assert r_seq.status == r_cold.status == "optimal"
+    (level,) = r_seq.solver["mesh_sequence"]
+    assert level["intervals"] == n // 2 and level["status"] == "optimal"
+    assert r_cold.solver["mesh_sequence"] == []
+    assert abs(r_seq.objective - r_cold.objective) < 1e-5 * r_cold.objective
+    # iterations count the whole run; the fine grid's own share is what the seed cuts
+    assert r_seq.solver["iterations"] - level["iterations"] < r_cold.solver["iterations"]
+    # a warm re-solve does not go through the sequence
+    r_warm = seq.solve(warm_start=r_seq)
+    assert r_warm.solver["mesh_sequence"] == []
+
+
+def test_mesh_sequences_are_nested():
+    """Halving exactly: the sequence on 2N intervals is [2N] followed by the sequence on N,
+    so a mesh-doubling check compares a solve with the solve that seeded it."""
+    from antig.ocp.solve import ProtectionOCP
+
+    def chain(ocp):
+        out = []
+        while ocp is not None:
+            out.append(ocp.transcription.N)
+            ocp = ocp.coarse()
+        return out
+
+    a = chain(ProtectionOCP(load_optimization_problem(ROR, 90)))
+    b = chain(ProtectionOCP(load_optimization_problem(ROR, 180)))
+    assert a == [90, 45] and b == [180, 90, 45]
+
+
+def test_mesh_sequence_must_be_a_boolean(tmp_path):
+    with pytest.raises(ProblemFileError, match="mesh_sequence"):
+        load_optimization_problem(ROR, overrides={"solver.mesh_sequence": "yes"})
+    with pytest.raises(ProblemFileError, match="maneuver-limit problems solve on one grid"):
+        load_optimization_problem(ROOT / "problems" / "max-onset.toml", overrides={"solver.mesh_sequence": False})
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 120)])
 def test_objective_converges_with_intervals(name, coarse):

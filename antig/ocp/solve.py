@@ -46,7 +46,7 @@ TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
 _OBJECTIVE_KEYS = {"kind", "smoothness"}
 _SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives", "homotopy",
-                "initial_guess"}
+                "initial_guess", "mesh_sequence"}
 #: [solver] homotopy: "auto" (when a cold solve fails, re-solve through the valve-width
 #: homotopy), "valve-width" (always, skipping the direct attempt), "none"
 HOMOTOPIES = ("auto", "valve-width", "none")
@@ -66,6 +66,13 @@ HOMOTOPY_STEP_MAX_ITER = 100
 _SUIT_OPT_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s"}
 #: re-simulated margin below which a "solved" schedule counts as violating, mmHg
 MARGIN_TOL_MMHG = 0.5
+#: mesh sequencing (``[solver] mesh_sequence``): a cold solve on at least twice this many
+#: intervals first solves on half as many (recursively), so the coarsest grid has 40-79
+#: intervals. Halving exactly makes the sequences nested: the solve on 2N intervals is
+#: seeded by the very solve on N, so a mesh-doubling check follows ONE optimum of a
+#: problem with several local optima (gor-9g-bladders). ror-7g at 300 intervals: 75 ->
+#: 150 -> 300 takes 40 + 20 + 23 IPOPT iterations, against 58 cold on 300 (docs/optimisation.md)
+MESH_SEQUENCE_MIN_INTERVALS = 40
 #: re-simulation step, s
 RESIM_DT_S = 0.01
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -460,6 +467,12 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if hom not in HOMOTOPIES:
         _fail(path, "[solver] key 'homotopy'", f"{hom!r} is not one of {', '.join(HOMOTOPIES)}")
     st.homotopy = hom
+    seq = sol.get("mesh_sequence", True)
+    if not isinstance(seq, bool):
+        _fail(path, "[solver] key 'mesh_sequence'", f"{seq!r} is not true or false")
+    if maneuver is not None and "mesh_sequence" in sol:
+        _fail(path, "[solver] key 'mesh_sequence'", "maneuver-limit problems solve on one grid")
+    st.mesh_sequence = seq
     guess = sol.get("initial_guess", "standard")
     if not isinstance(guess, str) or not (guess in INITIAL_GUESSES or guess.lower().endswith(".csv")):
         _fail(path, "[solver] key 'initial_guess'", f"{guess!r} is not one of {', '.join(INITIAL_GUESSES)} or a .csv schedule")
@@ -603,6 +616,12 @@ class ProtectionOCP:
     venous-valve width homotopy (:meth:`_valve_homotopy`) when ``[solver] homotopy`` asks
     for it, or after a failure with the default ``"auto"``; the venous valves' opening
     width (``valves.width``) is an NLP parameter for that.
+
+    Mesh sequence (``[solver] mesh_sequence``, default on, beat-averaged problems of at
+    least ``2 * MESH_SEQUENCE_MIN_INTERVALS`` intervals: :attr:`sequenced`): a cold solve
+    first solves :meth:`coarse`, the same problem on half the intervals (itself
+    sequenced), and starts from the re-simulation of its optimal schedule. Warm re-solves
+    do not use it.
     """
 
     def __init__(self, problem, intervals: int | None = None, free: tuple[str, ...] = (),
@@ -627,7 +646,28 @@ class ProtectionOCP:
         self._solvers: dict = {}
         self._elastic = None
         self.solver_function(warm=False)
+        self.sequenced = (st.mesh_sequence and self.dae.fidelity == "beat-averaged"
+                          and st.intervals >= 2 * MESH_SEQUENCE_MIN_INTERVALS)
         self.build_s = time.perf_counter() - tb
+
+    def coarse(self) -> "ProtectionOCP | None":
+        """The mesh sequence's next level: this problem on half the intervals (or None).
+
+        Built anew at each call (a cold solve builds it, takes its optimum as the seed
+        and lets it go, so its NLP does not hold memory during this grid's solve; a
+        3000-interval problem's levels together hold about as much as the problem itself).
+
+        Returns
+        -------
+        ProtectionOCP or None
+            On ``(N + 1) // 2`` intervals, sharing this problem's DAE; None when this
+            problem is not sequenced (:attr:`sequenced`).
+        """
+        if not self.sequenced:
+            return None
+        st = self.problem.settings
+        return ProtectionOCP(OptimizationProblem(self.problem.problem, replace(st, intervals=(st.intervals + 1) // 2)),
+                             verbose=self.verbose, dae=self.dae)
 
     def _say(self, *a):
         if self.verbose:
@@ -805,7 +845,8 @@ class ProtectionOCP:
         return baselines, base_res
 
     def solve(self, params: dict[str, float] | None = None, profile: GProfile | None = None,
-              warm_start=None, backoff: bool = True, initial_guess=None) -> OptimizationResult:
+              warm_start=None, backoff: bool = True, initial_guess=None, elastic: bool = True,
+              _baselines=None) -> OptimizationResult:
         """Solve for model parameter values ``params`` and G profile ``profile``.
 
         Parameters
@@ -824,7 +865,12 @@ class ProtectionOCP:
         initial_guess : "standard" or "none" or SuitSchedule or path, optional
             The schedule whose simulation starts a cold solve (default ``[solver]
             initial_guess``); a path is read as a schedule CSV (e.g. another grid's
-            ``schedule.csv``). Ignored with ``warm_start``.
+            ``schedule.csv``). Ignored with ``warm_start``. With a mesh sequence
+            (:attr:`coarse`), it starts the coarsest level.
+        elastic : bool
+            When the solve is not optimal, re-solve with slack on the path constraint to
+            report the smallest achievable violation (the mesh sequence's coarse levels
+            skip it: they only seed the next level).
 
         Returns
         -------
@@ -842,7 +888,8 @@ class ProtectionOCP:
         P[tr.ix_p_model] = dae.p_values
         P[tr.ix_p_x0] = dae.x_rest
         active = tr.active_mask(P[tr.ix_p_e][0])
-        baselines, base_res = self.baselines(dae, profile)
+        # _baselines: the finer level of a mesh sequence passes its own (same profile)
+        baselines, base_res = self.baselines(dae, profile) if _baselines is None else _baselines
         std = base_res["standard"]
         if dae.fidelity == "pulsatile":
             # every simulation starts from the periodic 1-G state its suit-off warm-up
@@ -852,14 +899,36 @@ class ProtectionOCP:
         guess = st.initial_guess if initial_guess is None else initial_guess
         if isinstance(guess, (str, Path)) and str(guess) not in INITIAL_GUESSES:
             guess = read_suit_csv(guess, tuple(bl))
-        g_res = (base_res[guess] if isinstance(guess, str) else
-                 simulate(dae, profile, suit=guess, pressure_breathing=prob.pressure_breathing,
-                          t_end=self.t_end, dt=RESIM_DT_S))
+        sequence = []
+        if warm_start is None and self.sequenced:
+            # mesh sequence: the optimum on half the intervals, re-simulated, starts this
+            # grid (its IPOPT iterations are fewer than a cold start's, ~20 against ~60)
+            coarse = self.coarse()
+            self._say(f"  mesh sequence: {coarse.transcription.N} intervals first")
+            rc = coarse.solve(params=params, profile=profile, backoff=False, initial_guess=guess,
+                              elastic=False, _baselines=(baselines, base_res))
+            del coarse
+            inner = rc.solver["mesh_sequence"]
+            # a level's own iterations and time: its result counts its coarser levels too
+            sequence = [*inner, {"intervals": rc.solver["intervals"], "status": rc.status,
+                                 "return_status": rc.solver["return_status"],
+                                 "iterations": rc.solver["iterations"] - sum(e["iterations"] for e in inner),
+                                 "solve_time_s": rc.solver["solve_time_s"] - sum(e["solve_time_s"] for e in inner),
+                                 "effort_kPa2_s": rc.effort_kPa2_s, "min_margin_mmHg": rc.min_margin_mmHg}]
+        if sequence and sequence[-1]["status"] == "optimal":
+            seed = rc.schedule
+            g_res = rc.resim  # the simulation of that schedule, on the same 0.01-s grid
+            del rc  # its NLP and solver go with it
+        else:  # no sequence, or its coarse level failed: the problem's own initial guess
+            seed = guess
+            g_res = (base_res[guess] if isinstance(guess, str) else
+                     simulate(dae, profile, suit=guess, pressure_breathing=prob.pressure_breathing,
+                              t_end=self.t_end, dt=RESIM_DT_S))
 
         def interp(arr):
             return lambda t: np.array([np.interp(t, g_res.t, arr[:, i]) for i in range(arr.shape[1])])
 
-        c_guess = _commands_from_inputs(dae, profile, guess, prob.pressure_breathing, g_res.t)
+        c_guess = _commands_from_inputs(dae, profile, seed, prob.pressure_breathing, g_res.t)
 
         def u_guess(t):
             return [np.interp(t, g_res.t, c_guess[bl.index(g[0])]) for g in tr.groups]
@@ -911,11 +980,16 @@ class ProtectionOCP:
                                     guess if isinstance(guess, str) else guess.source or "schedule"),
                   "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g,
                   "derivatives": tr.resolved_derivatives(st.derivatives),
+                  # the coarser grids solved first (mesh sequence), coarsest first
+                  "mesh_sequence": sequence,
                   # the venous valves' opening width of the NLP (the model's unless the
                   # homotopy stopped short of it); baselines and re-simulations use the model's
                   "valve_width_mmHg": (VALVE_WIDTH_MMHG if i_w is None else float(P[tr.ix_p_model][i_w])),
                   "homotopy": [{k: v for k, v in h.items() if k != "cpu_s"} for h in homotopy_steps]}
         self._say(f"  IPOPT: {rstat} after {solver['iterations']} iterations in {solve_s:.2f} s")
+        # iterations and solve time of the whole run: the mesh sequence's levels too
+        solver["iterations"] += sum(e["iterations"] for e in sequence)
+        solver["solve_time_s"] += sum(e["solve_time_s"] for e in sequence)
 
         def realise(wv, trn):
             U = trn.commands_kPa(wv)
@@ -957,7 +1031,7 @@ class ProtectionOCP:
         solver["backoff_mmHg"] = back
         objective = nlp_sol["f"] * tr.J_ref
         violation = None
-        if status != "optimal":
+        if status != "optimal" and elastic:
             self._say("  elastic re-solve (slack on the path constraint)...")
             te = time.perf_counter()
             if self._elastic is None:

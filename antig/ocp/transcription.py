@@ -163,6 +163,10 @@ class OCPSettings:
     homotopy : {"auto", "valve-width", "none"}
         The venous-valve width homotopy of :meth:`antig.ocp.solve.ProtectionOCP.solve`:
         when a cold solve fails ("auto"), always ("valve-width") or never ("none").
+    mesh_sequence : bool
+        A cold solve on ``2 * antig.ocp.solve.MESH_SEQUENCE_MIN_INTERVALS`` intervals or more first solves
+        the same problem on half the intervals (recursively) and starts from the
+        simulation of that optimum's schedule (:meth:`antig.ocp.solve.ProtectionOCP.solve`).
     initial_guess : "standard" or "none" or SuitSchedule
         The suit schedule whose simulation (states, algebraic variables and commands) is
         the initial guess of a cold solve: the standard G-valve, no suit, or a given
@@ -188,6 +192,7 @@ class OCPSettings:
     max_iter: int = 1000
     homotopy: str = "auto"  # "auto" | "valve-width" | "none"
     initial_guess: object = "standard"  # "standard" | "none" | SuitSchedule
+    mesh_sequence: bool = True
 
 
 @dataclass
