@@ -866,7 +866,8 @@ class ProtectionOCP:
             The schedule whose simulation starts a cold solve (default ``[solver]
             initial_guess``); a path is read as a schedule CSV (e.g. another grid's
             ``schedule.csv``). Ignored with ``warm_start``. With a mesh sequence
-            (:attr:`coarse`), it starts the coarsest level.
+            (:meth:`coarse`), "standard" and "none" start the coarsest level; a
+            schedule starts this grid (no sequence).
         elastic : bool
             When the solve is not optimal, re-solve with slack on the path constraint to
             report the smallest achievable violation (the mesh sequence's coarse levels
@@ -900,7 +901,8 @@ class ProtectionOCP:
         if isinstance(guess, (str, Path)) and str(guess) not in INITIAL_GUESSES:
             guess = read_suit_csv(guess, tuple(bl))
         sequence = []
-        if warm_start is None and self.sequenced:
+        # the sequence starts from the generic guesses; a given schedule seeds this grid
+        if warm_start is None and self.sequenced and isinstance(guess, str):
             # mesh sequence: the optimum on half the intervals, re-simulated, starts this
             # grid (its IPOPT iterations are fewer than a cold start's, ~20 against ~60)
             coarse = self.coarse()

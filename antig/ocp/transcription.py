@@ -166,7 +166,8 @@ class OCPSettings:
     mesh_sequence : bool
         A cold solve on ``2 * antig.ocp.solve.MESH_SEQUENCE_MIN_INTERVALS`` intervals or more first solves
         the same problem on half the intervals (recursively) and starts from the
-        simulation of that optimum's schedule (:meth:`antig.ocp.solve.ProtectionOCP.solve`).
+        simulation of that optimum's schedule (:meth:`antig.ocp.solve.ProtectionOCP.solve`);
+        not when ``initial_guess`` is a schedule, which seeds the grid itself.
     initial_guess : "standard" or "none" or SuitSchedule
         The suit schedule whose simulation (states, algebraic variables and commands) is
         the initial guess of a cold solve: the standard G-valve, no suit, or a given
