@@ -169,19 +169,24 @@ def test_auto_compiles_only_when_it_pays(setup, tmp_path, monkeypatch):
     monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
     op, dae, t0, t_end = setup
     tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+
+    def auto():  # the NLP decides once (its functions are built once): ask afresh
+        tr.info.pop("auto_derivatives", None)
+        return tr.resolved_derivatives("auto")
+
     assert tr.N < transcription.COMPILE_FROM_INTERVALS
     assert tr.resolved_derivatives("auto") == "structured"
     assert tr.resolved_derivatives("structured") == "structured"
     # the size rule, without building a 200-interval NLP: lower the threshold to this N
     monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", tr.N)
-    assert tr.resolved_derivatives("auto") == "compiled"
+    assert auto() == "compiled"
     monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", tr.N + 1)
-    assert tr.resolved_derivatives("auto") == "structured"
+    assert auto() == "structured"
     if derivatives.c_compiler() is not None:
         tr.derivative_options("compiled")  # compiles into the (empty) cache
         assert list(derivatives.cache_dir().glob("point_*.so"))
-        assert tr.resolved_derivatives("auto") == "compiled"
+        assert auto() == "compiled"
     monkeypatch.setattr(transcription, "c_compiler", lambda: None)
-    assert tr.resolved_derivatives("auto") == "structured"
+    assert auto() == "structured"
     with pytest.raises(ValueError, match="unknown derivatives 'fast'"):
         tr.resolved_derivatives("fast")

@@ -527,9 +527,10 @@ class Transcription:
             return "automatic"
         if mode != "auto":
             return mode
-        if c_compiler() is not None and (self.N >= COMPILE_FROM_INTERVALS or is_compiled(st.pf)):
-            return "compiled"
-        return "structured"
+        if "auto_derivatives" not in self.info:  # decided once per NLP, as its functions are
+            self.info["auto_derivatives"] = ("compiled" if c_compiler() is not None and (
+                self.N >= COMPILE_FROM_INTERVALS or is_compiled(st.pf)) else "structured")
+        return self.info["auto_derivatives"]
 
     def derivative_options(self, mode: str = "auto", verbose: bool = False) -> dict:
         """nlpsol options that give IPOPT the NLP's exact derivatives.
