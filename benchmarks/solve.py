@@ -130,9 +130,9 @@ def run_baselines(a, section):
     N = a.fast_size
     ref = _antig_at(section, N)
     if ref is None:
-        log(f"[solve] baselines: antig default at {N} intervals first ...")
-        ref = _summary(_worker(["--problem", PROBLEM, "--intervals", str(N), "--repeats", str(a.repeats),
-                                "--budget", str(a.budget)], a.timeout))
+        log(f"[solve] baselines: antig solve (ProtectionOCP) at {N} intervals first ...")
+        ref = _summary(_worker(["--problem", PROBLEM, "--intervals", str(N), "--method", "ocp",
+                                "--repeats", str(a.repeats), "--budget", str(a.budget)], a.timeout))
     out: dict[str, Any] = {"intervals": N, "antig": ref}
     if "opti" in a.baselines:
         log(f"[solve] baselines: CasADi Opti, {N} intervals ...")

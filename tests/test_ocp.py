@@ -387,14 +387,13 @@ def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
 
 @pytest.mark.slow
 def test_gor_9g_optimum_is_mesh_converged(shipped):
-    """gor-9g-bladders has several local optima (leg-squeeze patterns), and solves on
-    different grids reach different ones (docs/optimisation.md: the mesh sequence's 200
-    intervals end at 25 191 kPa^2 s, and 400 intervals seeded from there at 22 393,
-    2026-12-18). Mesh convergence of ONE optimum: the shipped grid's schedule seeds a solve
-    on twice the intervals, and that optimum's schedule seeds a solve back on the shipped
-    grid (a schedule seeds its grid directly: no mesh sequence); the two must agree to 1 %
-    in re-simulated effort (measured 22 393 and 22 260, 0.60 %; before the mesh sequence
-    19 920 and 20 047, 0.64 %)."""
+    """gor-9g-bladders has several local optima (leg-squeeze patterns), and cold solves on
+    different grids reach different ones (docs/optimisation.md: 22 769 kPa^2 s at 200
+    intervals, 19 949 at 400, 2026-12-18). Mesh convergence of ONE optimum: the shipped
+    grid's schedule seeds a solve on twice the intervals, and that optimum's schedule seeds
+    a solve back on the shipped grid; the two must agree to 1 % in re-simulated effort
+    (measured 19 920 and 20 047, 0.64 %; from the mesh sequence's 200-interval optimum,
+    an option this problem does not use, 22 393 and 22 260, 0.60 %)."""
     from antig.ocp.solve import ProtectionOCP
 
     res = _solve_shipped(shipped, "gor-9g-bladders")

@@ -66,12 +66,12 @@ HOMOTOPY_STEP_MAX_ITER = 100
 _SUIT_OPT_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s"}
 #: re-simulated margin below which a "solved" schedule counts as violating, mmHg
 MARGIN_TOL_MMHG = 0.5
-#: mesh sequencing (``[solver] mesh_sequence``): a cold solve on at least twice this many
-#: intervals first solves on half as many (recursively), so the coarsest grid has 40-79
-#: intervals. Halving exactly makes the sequences nested: the solve on 2N intervals is
-#: seeded by the very solve on N, so a mesh-doubling check follows ONE optimum of a
-#: problem with several local optima (gor-9g-bladders). ror-7g at 300 intervals: 75 ->
-#: 150 -> 300 takes 40 + 20 + 23 IPOPT iterations, against 58 cold on 300 (docs/optimisation.md)
+#: mesh sequencing (``[solver] mesh_sequence``, off unless a problem asks): a cold solve
+#: on at least twice this many intervals first solves on half as many (recursively), so
+#: the coarsest grid has 40-79 intervals; halving exactly makes the sequences nested.
+#: ror-7g at 300 intervals: 75 -> 150 -> 300 takes 40 + 20 + 23 IPOPT iterations and 26 s,
+#: against 58 iterations and 32-39 s cold, to the same optimum; on problems with several
+#: local optima it reached worse ones (docs/optimisation.md#mesh-sequence)
 MESH_SEQUENCE_MIN_INTERVALS = 40
 #: re-simulation step, s
 RESIM_DT_S = 0.01
@@ -467,7 +467,7 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
     if hom not in HOMOTOPIES:
         _fail(path, "[solver] key 'homotopy'", f"{hom!r} is not one of {', '.join(HOMOTOPIES)}")
     st.homotopy = hom
-    seq = sol.get("mesh_sequence", True)
+    seq = sol.get("mesh_sequence", False)
     if not isinstance(seq, bool):
         _fail(path, "[solver] key 'mesh_sequence'", f"{seq!r} is not true or false")
     if maneuver is not None and "mesh_sequence" in sol:
@@ -617,7 +617,7 @@ class ProtectionOCP:
     for it, or after a failure with the default ``"auto"``; the venous valves' opening
     width (``valves.width``) is an NLP parameter for that.
 
-    Mesh sequence (``[solver] mesh_sequence``, default on, beat-averaged problems of at
+    Mesh sequence (``[solver] mesh_sequence = true``, beat-averaged problems of at
     least ``2 * MESH_SEQUENCE_MIN_INTERVALS`` intervals: :attr:`sequenced`): a cold solve
     first solves :meth:`coarse`, the same problem on half the intervals (itself
     sequenced), and starts from the re-simulation of its optimal schedule. Warm re-solves

@@ -193,7 +193,7 @@ class OCPSettings:
     max_iter: int = 1000
     homotopy: str = "auto"  # "auto" | "valve-width" | "none"
     initial_guess: object = "standard"  # "standard" | "none" | SuitSchedule
-    mesh_sequence: bool = True
+    mesh_sequence: bool = False
 
 
 @dataclass
