@@ -190,3 +190,27 @@ def test_auto_compiles_only_when_it_pays(setup, tmp_path, monkeypatch):
     assert auto() == "structured"
     with pytest.raises(ValueError, match="unknown derivatives 'fast'"):
         tr.resolved_derivatives("fast")
+
+
+@pytest.mark.skipif(shutil.which("false") is None, reason="no 'false' command to stand in for a broken compiler")
+def test_auto_falls_back_to_structured_when_the_compiler_fails(setup, tmp_path, monkeypatch):
+    """"auto" picks compiling only for speed: a compiler that fails (here ``CC=false``)
+    gives a warning and structured derivatives, not a failed solve; an explicit
+    "compiled" still raises."""
+    import subprocess
+
+    from antig.ocp import transcription
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", 1)
+    op, dae, t0, t_end = setup
+    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    assert tr.resolved_derivatives("auto") == "compiled"
+    with pytest.warns(RuntimeWarning, match="using structured derivatives"):
+        opts = tr.derivative_options("auto")
+    assert set(opts) == {"grad_f", "jac_g", "hess_lag"}
+    assert tr.resolved_derivatives("auto") == "structured"  # recorded for result.json
+    tr2 = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    with pytest.raises(subprocess.CalledProcessError):
+        tr2.derivative_options("compiled")

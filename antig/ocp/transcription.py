@@ -75,7 +75,9 @@ the path through ``x0`` (and ``reflex.p_set``), see :meth:`Transcription.paramet
 
 from __future__ import annotations
 
+import subprocess
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 
 import casadi as ca
@@ -562,13 +564,25 @@ class Transcription:
         RuntimeError
             For "compiled" without a C compiler (:func:`antig.ocp.derivatives.compiled`).
         """
-        mode = self.resolved_derivatives(mode)
+        asked, mode = mode, self.resolved_derivatives(mode)
         if mode == "automatic":
             return {}
         st = self.info["structured"]
         key = ("derivative_options", mode)
         if key not in self.info:
-            self.info[key] = st.options(compile_c=mode == "compiled", verbose=verbose)
+            try:
+                self.info[key] = st.options(compile_c=mode == "compiled", verbose=verbose)
+            except (RuntimeError, OSError, subprocess.CalledProcessError) as err:
+                if asked != "auto":
+                    raise
+                # "auto" only picked compiling for speed: a compiler that fails costs the
+                # speed-up, not the solve
+                warnings.warn(f"compiling the point derivatives failed ({err}); using structured derivatives",
+                              RuntimeWarning, stacklevel=2)
+                self.info["auto_derivatives"] = mode = "structured"
+                key = ("derivative_options", mode)
+                if key not in self.info:
+                    self.info[key] = st.options(compile_c=False, verbose=verbose)
         return self.info[key]
 
     def add_terms(self, rows: dict | None = None, quadratic=None, linear=None, nonlinear: ca.MX | None = None) -> None:
