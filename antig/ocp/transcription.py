@@ -103,7 +103,7 @@ SHOOTING_ACCEPTABLE_TOL = 1e-4
 DERIVATIVE_MODES = ("auto", "structured", "compiled", "automatic")
 #: "auto" derivatives compile from this many intervals on (or load an already compiled
 #: library at any size). ror-7g at 300 intervals: compiling takes ~12 s and saves ~1.6 ms
-#: per interval and IPOPT iteration (45.7 s -> 7.2 s of function evaluations over 58
+#: per interval and IPOPT iteration (35.7 s -> 7.2 s of function evaluations over 58
 #: iterations), so with ~50 iterations it pays from ~150 intervals on a first run
 COMPILE_FROM_INTERVALS = 200
 #: command scaling (kPa per unit decision)
