@@ -108,6 +108,21 @@ def test_mesh_sequence_reaches_the_cold_optimum_with_fewer_fine_iterations():
     assert seq.solve(initial_guess=r_seq.schedule).solver["mesh_sequence"] == []
 
 
+def test_failed_backoff_keeps_the_accepted_solution_and_its_status():
+    """On 4 intervals the re-simulated margin of ror-7g's optimum is ~2.4 mmHg short, and
+    the local back-off's first re-solve (threshold raised by the shortfall) is infeasible
+    for IPOPT. The result is the accepted solution, so ``return_status`` and
+    ``backoff_mmHg`` are that solve's (regression: they were the failed attempt's,
+    "Infeasible_Problem_Detected" beside status "optimal", and its back-off), and the failed
+    attempt is recorded apart."""
+    res = solve_problem(ROR, intervals=4)
+    assert res.status == "optimal"
+    assert res.solver["return_status"] == "Solve_Succeeded"
+    assert res.solver["backoff_failed"] == "Infeasible_Problem_Detected"
+    assert res.solver["backoff_mmHg"] == 0.0
+    assert res.min_margin_mmHg < -0.5  # what the re-simulation of the accepted solution says
+
+
 def test_mesh_sequences_are_nested():
     """Halving exactly: the sequence on 2N intervals is [2N] followed by the sequence on N,
     so a mesh-doubling check compares a solve with the solve that seeded it."""

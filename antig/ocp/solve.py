@@ -1015,17 +1015,20 @@ class ProtectionOCP:
         for _ in range(3 if backoff else 0):
             if status != "optimal" or m >= -MARGIN_TOL_MMHG:
                 break
-            back += local_backoff(tr, resim, st, active)
-            lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + back, active)
+            trial = back + local_backoff(tr, resim, st, active)
+            lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + trial, active)
             Sw = self.solver_function(warm=True)
             sol_b, stb, dt_b = self._call(Sw, tr, P, lbg_b, ubg_b, nlp_sol["w"], nlp_sol["lam_g"], nlp_sol["lam_x"])
             solver["iterations"] += int(stb.get("iter_count", 0))
-            solver["return_status"] = stb.get("return_status", "?")
             solver["solve_time_s"] += dt_b
             solver["solve_cpu_s"] += stb["cpu_s"]
             if stb.get("return_status") not in _OK:
+                # the result stays the last accepted solution, and so does its status
+                solver["backoff_failed"] = stb.get("return_status", "?")
+                self._say(f"  local back-off re-solve: {solver['backoff_failed']}; keeping the last solution")
                 break
-            nlp_sol, final_S = sol_b, Sw
+            solver["return_status"] = stb.get("return_status", "?")
+            nlp_sol, final_S, back = sol_b, Sw, trial
             cmds, sched, resim = realise(nlp_sol["w"], tr)
             m, tm = margin(resim, st)
             self._say(f"  local back-off up to {back.max():.2f} mmHg: re-simulated min margin {m:.2f} mmHg at {tm:.2f} s")
