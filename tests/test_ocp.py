@@ -407,8 +407,9 @@ def test_gor_9g_optimum_is_mesh_converged(shipped):
     intervals, 19 949 at 400, 2026-12-18). Mesh convergence of ONE optimum: the shipped
     grid's schedule seeds a solve on twice the intervals, and that optimum's schedule seeds
     a solve back on the shipped grid; the two must agree to 1 % in re-simulated effort
-    (measured 19 920 and 20 047, 0.64 %; from the mesh sequence's 200-interval optimum,
-    an option this problem does not use, 22 393 and 22 260, 0.60 %)."""
+    (measured 19 920 and 20 047, 0.64 %; 19 951 and 20 076, 0.63 %, with MUMPS's scaling
+    off; from the mesh sequence's 200-interval optimum, an option this problem does not
+    use, 22 393 and 22 260, 0.60 %)."""
     from antig.ocp.solve import ProtectionOCP
 
     res = _solve_shipped(shipped, "gor-9g-bladders")
