@@ -232,9 +232,9 @@ def run_sensitivity(a, section):
 
 
 def run_pulsatile(a, section):
-    """The 30-s pulsatile case (benchmarks/problems/ror-5g-pulsatile.toml, 1500 intervals of
-    0.02 s), one cold solve capped at 200 IPOPT iterations: NLP size, build, time per
-    iteration, status."""
+    """The 30-s pulsatile case (benchmarks/problems/ror-5g-pulsatile.toml, 1500 intervals on
+    the phase clock), one cold solve capped at 200 IPOPT iterations: NLP size, build, time
+    per iteration, status, effort and re-simulated margin against the standard G-valve."""
     path = Path(__file__).resolve().parent / "problems" / "ror-5g-pulsatile.toml"
     n = 8 if a.quick else 1500
     log(f"[solve] pulsatile: {path.name}, {n} intervals ...")
@@ -242,7 +242,8 @@ def run_pulsatile(a, section):
                  "--max-iter", "5" if a.quick else "200"], a.timeout)
     section["pulsatile"] = w
     log(f"[solve]   pulsatile: {w.get('n_variables')} variables, build {fmt_s(w.get('build_s'))}, "
-        f"{w.get('iterations')} it in {fmt_s(w.get('solve_s'))}, {w.get('return_status')}")
+        f"{w.get('iterations')} it in {fmt_s(w.get('solve_s'))}, {w.get('return_status')}, effort "
+        f"{w.get('effort_kPa2_s')} kPa^2 s at a margin of {w.get('resim_min_margin_mmHg')} mmHg")
 
 
 def targets(section) -> dict:

@@ -237,8 +237,9 @@ def run_scipy(a) -> dict:
 
 
 def run_pulsatile(a) -> dict:
-    """One cold solve of the pulsatile case through ``ProtectionOCP`` (which starts the NLP
-    from the simulations' warmed-up state), IPOPT capped at ``--max-iter`` iterations."""
+    """One cold solve of the pulsatile case through ``ProtectionOCP`` (the phase clock of
+    antig.ocp.phase; the NLP starts from the simulations' warmed-up state), IPOPT capped at
+    ``--max-iter`` iterations, with the local back-off of every antig solve."""
     from antig.ocp.solve import OptimizationProblem, ProtectionOCP
     from dataclasses import replace
 
@@ -248,13 +249,16 @@ def run_pulsatile(a) -> dict:
     ocp = ProtectionOCP(op)
     build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     c1 = time.process_time()
-    res = ocp.solve(backoff=False)
+    res = ocp.solve()
     s = res.solver
     return {"method": "pulsatile", "problem": str(a.problem), "intervals": a.intervals, "max_iter": a.max_iter,
             "build_s": build_s, "build_cpu_s": build_cpu_s, "solve_s": s["solve_time_s"],
             "call_cpu_s": time.process_time() - c1, "iterations": s["iterations"],
             "return_status": s["return_status"], "status": res.status, "n_variables": s["n_variables"],
             "n_constraints": s["n_constraints"], "resim_min_margin_mmHg": res.min_margin_mmHg,
+            "effort_kPa2_s": res.effort_kPa2_s, "backoff_mmHg": s.get("backoff_mmHg"), "clock": s.get("clock"),
+            "beats": s.get("beats"), "derivatives": s.get("derivatives"),
+            "standard": res.baselines["standard"],
             "seconds_per_iteration": s["solve_time_s"] / max(s["iterations"], 1)}
 
 

@@ -149,8 +149,11 @@ def test_structured_equals_automatic_pulsatile():
     assert op.problem.fidelity == "pulsatile"
     dae = build_dae(op.problem.model, "pulsatile")
     t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
-    tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
-    assert tr.ix_z.shape[2] == 0 and tr.ix_x.shape[2] == len(dae.x_names)
+    with pytest.warns(RuntimeWarning, match="per beat"):  # 4 intervals over ~49 beats
+        tr = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
+    # on the phase clock: the model's states, time, effort and one beats state per segment
+    # (from_s = 8 s cuts the horizon in two)
+    assert tr.clock == "phase" and tr.ix_z.shape[2] == 0 and tr.ix_x.shape[2] == len(dae.x_names) + 2 + 2
     _compare(tr)
 
 

@@ -486,6 +486,16 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         _fail(path, "[solver] key 'fidelity'", f"{fid!r} is not 'beat-averaged' or 'pulsatile'")
     if fid != "beat-averaged" and maneuver is not None:
         _fail(path, "[solver] key 'fidelity'", f"{fid!r}: maneuver-limit problems use 'beat-averaged'")
+    if fid == "pulsatile" and maneuver is None:
+        # the phase clock (antig.ocp.phase) offers these only
+        if st.objective not in ("effort", "effort-l1"):
+            _fail(path, "[objective] key 'kind'", f"{st.objective!r} is not available on the pulsatile fidelity "
+                  "(use 'effort' or 'effort-l1')")
+        if st.transcription != "collocation":
+            _fail(path, "[solver] key 'transcription'", f"{st.transcription!r}: the pulsatile fidelity is "
+                  "transcribed by collocation")
+        if seq:
+            _fail(path, "[solver] key 'mesh_sequence'", "the pulsatile fidelity solves on one grid")
     pbg = suit.get("pressure_breathing", False)
     st.pressure_breathing = bool(pbg) if isinstance(pbg, bool) else pbg
 
@@ -887,15 +897,15 @@ class ProtectionOCP:
         dae = variant_dae(self.dae, params) if params else self.dae
         P = tr.parameter_vector(params=None, profile=profile)
         P[tr.ix_p_model] = dae.p_values
-        P[tr.ix_p_x0] = dae.x_rest
-        active = tr.active_mask(P[tr.ix_p_e][0])
+        P[tr.ix_p_x0] = tr.initial_state(dae.x_rest)
+        active = tr.active_mask(None if tr.ix_p_e is None else P[tr.ix_p_e][0])
         # _baselines: the finer level of a mesh sequence passes its own (same profile)
         baselines, base_res = self.baselines(dae, profile) if _baselines is None else _baselines
         std = base_res["standard"]
         if dae.fidelity == "pulsatile":
             # every simulation starts from the periodic 1-G state its suit-off warm-up
             # reaches (antig.simulate.simulate): so does the NLP, to match the re-simulation
-            P[tr.ix_p_x0] = std.x[0]
+            P[tr.ix_p_x0] = tr.initial_state(std.x[0])
         bl = list(dae.spec.suit.bladders)
         guess = st.initial_guess if initial_guess is None else initial_guess
         if isinstance(guess, (str, Path)) and str(guess) not in INITIAL_GUESSES:
@@ -981,6 +991,8 @@ class ProtectionOCP:
                   "initial_guess": (None if warm_start is not None else
                                     guess if isinstance(guess, str) else guess.source or "schedule"),
                   "transcription": st.transcription, "n_variables": tr.n_w, "n_constraints": tr.n_g,
+                  # the independent variable (antig.ocp.phase for the pulsatile fidelity)
+                  "clock": tr.clock,
                   "derivatives": tr.resolved_derivatives(st.derivatives),
                   # the coarser grids solved first (mesh sequence), coarsest first
                   "mesh_sequence": sequence,
@@ -994,9 +1006,9 @@ class ProtectionOCP:
         solver["solve_time_s"] += sum(e["solve_time_s"] for e in sequence)
 
         def realise(wv, trn):
-            U = trn.commands_kPa(wv)
+            t_k, U = trn.schedule_knots(wv)
             cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(trn.groups) for b in grp}
-            sched = schedule_from_knots(trn.t_grid, cmds)
+            sched = schedule_from_knots(t_k, cmds)
             r = simulate(dae, profile, suit=sched, pressure_breathing=prob.pressure_breathing,
                          t_end=self.t_end, dt=RESIM_DT_S)
             return cmds, sched, r
@@ -1015,7 +1027,7 @@ class ProtectionOCP:
         for _ in range(3 if backoff else 0):
             if status != "optimal" or m >= -MARGIN_TOL_MMHG:
                 break
-            trial = back + local_backoff(tr, resim, st, active)
+            trial = back + local_backoff(tr, resim, st, active, tr.knot_times(nlp_sol["w"]))
             lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + trial, active)
             Sw = self.solver_function(warm=True)
             sol_b, stb, dt_b = self._call(Sw, tr, P, lbg_b, ubg_b, nlp_sol["w"], nlp_sol["lam_g"], nlp_sol["lam_x"])
@@ -1060,17 +1072,21 @@ class ProtectionOCP:
             max_s = float(s[k])
             cmds, sched, resim = realise(we, tre)
             m, tm = margin(resim, st)
-            violation = {"max_violation_mmHg": max_s, "t_max_violation_s": float(tre.t_colloc[k]),
+            t_col_e = tre.colloc_times(we)
+            violation = {"max_violation_mmHg": max_s, "t_max_violation_s": float(t_col_e[k]),
                          "resim_min_margin_mmHg": m, "t_resim_min_margin_s": tm}
             if se.get("return_status") in _OK:
                 status = "infeasible" if max_s > MARGIN_TOL_MMHG / 5 else status
             objective = float(tre.effort_fun(we))
-            self._say(f"  smallest achievable violation {max_s:.2f} mmHg at {tre.t_colloc[k]:.2f} s")
+            self._say(f"  smallest achievable violation {max_s:.2f} mmHg at {t_col_e[k]:.2f} s")
         solver["total_s"] = time.perf_counter() - t_all
         t_r = resim.t
-        eff = effort_of(t_r, np.vstack([np.interp(t_r, tr.t_grid, cmds[b]) for b in bl]))
+        t_knots = final_tr.schedule_knots(nlp_sol["w"])[0]
+        # the phase clock: the solution's heart beats over the horizon
+        solver["beats"] = float(final_tr.beats(nlp_sol["w"]).sum()) if final_tr.clock == "phase" else None
+        eff = effort_of(t_r, np.vstack([np.interp(t_r, t_knots, cmds[b]) for b in bl]))
         return OptimizationResult(
-            status=status, problem=self.problem, t_knots=tr.t_grid, commands_kPa=cmds, schedule=sched,
+            status=status, problem=self.problem, t_knots=t_knots, commands_kPa=cmds, schedule=sched,
             resim=resim, objective=objective, effort_kPa2_s=eff, min_margin_mmHg=m, t_min_margin_s=tm,
             baselines=baselines, baseline_results=base_res, solver=solver, violation=violation,
             nlp_solution=nlp_sol, transcription=final_tr, nlp_solver=final_S,
@@ -1078,7 +1094,8 @@ class ProtectionOCP:
         )
 
 
-def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, active: np.ndarray) -> np.ndarray:
+def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, active: np.ndarray,
+                  t_grid: np.ndarray | None = None) -> np.ndarray:
     """Threshold increments (mmHg) per collocation point from a re-simulation's shortfall.
 
     For every interval whose re-simulated signal falls below the threshold (at active
@@ -1095,6 +1112,9 @@ def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, a
         The constraint (signal, threshold in mmHg, ``from_s``, ``above_g``).
     active : numpy.ndarray
         Boolean mask of the active collocation points, shape ``(N * d,)``.
+    t_grid : numpy.ndarray, optional
+        The solution's interval boundaries in time, s (default ``tr.t_grid``; the phase
+        clock's come from the solution, :meth:`PhaseTranscription.knot_times`).
 
     Returns
     -------
@@ -1109,7 +1129,8 @@ def local_backoff(tr: Transcription, resim: SimulationResult, st: OCPSettings, a
         act_t &= resim["gz"] > st.above_g
     short = np.zeros(tr.N)
     m = resim[st.signal] - st.min_mmHg
-    k_of_t = np.clip(np.searchsorted(tr.t_grid, resim.t, side="right") - 1, 0, tr.N - 1)
+    t_grid = tr.t_grid if t_grid is None else t_grid
+    k_of_t = np.clip(np.searchsorted(t_grid, resim.t, side="right") - 1, 0, tr.N - 1)
     bad = act_t & (m < 0)
     np.maximum.at(short, k_of_t[bad], -m[bad])
     inc = np.where(short > 0, short + 0.1, 0.0)

@@ -482,6 +482,78 @@ class Transcription:
         nc = self.ix_u.shape[0]
         return np.full(nc, U_SCALE_KPA) if self.stage.c_scale is None else np.asarray(self.stage.c_scale, dtype=float)
 
+    #: the independent variable: "time" (s), or "phase" (beats) for antig.ocp.phase
+    clock = "time"
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        """The NLP's initial-state parameter (``P[ix_p_x0]``) for a model state ``x0``.
+
+        The identity here; the phase clock appends its own states.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray (nx,)
+            Initial state of the model, model units.
+
+        Returns
+        -------
+        numpy.ndarray
+            The entries of ``P[ix_p_x0]`` (here ``x0`` as floats).
+        """
+        return np.asarray(x0, dtype=float)
+
+    def knot_times(self, w: np.ndarray) -> np.ndarray:
+        """Times of the control knots of a solution ``w``, s: :attr:`t_grid` here.
+
+        (On the phase clock they are states of the solution.)
+
+        Parameters
+        ----------
+        w : numpy.ndarray (n_w,)
+            A decision vector (not read here).
+
+        Returns
+        -------
+        numpy.ndarray (N+1,)
+            The interval boundaries, s.
+        """
+        return self.t_grid
+
+    def colloc_times(self, w: np.ndarray) -> np.ndarray:
+        """Times of the collocation points of a solution ``w``, s: :attr:`t_colloc` here.
+
+        Parameters
+        ----------
+        w : numpy.ndarray (n_w,)
+            A decision vector (not read here).
+
+        Returns
+        -------
+        numpy.ndarray (N*d,)
+            The collocation times (interval ends included, t0 not), s.
+        """
+        return self.t_colloc
+
+    def schedule_knots(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The command schedule of a solution ``w``: knot times (s) and commands (kPa).
+
+        Here :attr:`t_grid` and :meth:`commands_kPa`; the phase clock reads its knot times
+        from the solution.
+
+        Parameters
+        ----------
+        w : numpy.ndarray (n_w,)
+            A decision vector, scaled.
+
+        Returns
+        -------
+        t : numpy.ndarray (n,)
+            Increasing knot times from t0 to t_end, s.
+        commands : numpy.ndarray (n_groups, n)
+            The commands at ``t``, kPa.
+        """
+        return self.t_grid, self.commands_kPa(w)
+
     def commands_kPa(self, w: np.ndarray) -> np.ndarray:
         """(n_groups, N+1) command values, kPa (control units).
 
@@ -1131,7 +1203,8 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
         (ne, N*d) exogenous samples (the default parameter; or the initial guess when
         ``e_as_decision``).
     c_max, rate_max_per_s : float
-        Control bound and rate limit (control units, per second).
+        Control bound and rate limit (control units, per second); an infinite rate limit
+        (without ``c_rate_bounds``) adds no rate rows.
     objective : {"effort", "effort-l1", "peak"}
     smoothness : float
         Weight of the mean integral (dc/dt)^2.
@@ -1371,15 +1444,19 @@ def collocate(stage: StageModel, t0: float, t_end: float, N: int, *, p_default: 
     # rate limit on the control, linear: du_k / (r_ref h_k) within [lower, upper] / r_ref
     # (r_ref the build-time rate bound of the control, so the rows are O(1) and a new rate
     # is a change of bounds)
+    # (no rows for an infinite rate_max_per_s: the caller adds its own, e.g. the phase clock's)
     r_lo, r_hi = (np.broadcast_to(np.asarray(b, dtype=float), (nc,)) for b in
                   ((-rate_max_per_s, rate_max_per_s) if c_rate_bounds is None else c_rate_bounds))
-    r_ref = np.maximum(-r_lo, r_hi)
-    r_ref = np.where(r_ref > 0, r_ref, 1.0)
-    ci, kk = np.repeat(np.arange(nc), N), np.tile(np.arange(N), nc)
-    off = lin.block("rate", nc * N, (r_lo / r_ref)[ci], (r_hi / r_ref)[ci])
-    coef = us[ci] / (r_ref[ci] * hk[kk])
-    lin.add_w(off + np.arange(nc * N), ix_u[ci, kk + 1], coef)
-    lin.add_w(off + np.arange(nc * N), ix_u[ci, kk], -coef)
+    if c_rate_bounds is None and not np.isfinite(rate_max_per_s):
+        lin.block("rate", 0, 0.0, 0.0)
+    else:
+        r_ref = np.maximum(-r_lo, r_hi)
+        r_ref = np.where(r_ref > 0, r_ref, 1.0)
+        ci, kk = np.repeat(np.arange(nc), N), np.tile(np.arange(N), nc)
+        off = lin.block("rate", nc * N, (r_lo / r_ref)[ci], (r_hi / r_ref)[ci])
+        coef = us[ci] / (r_ref[ci] * hk[kk])
+        lin.add_w(off + np.arange(nc * N), ix_u[ci, kk + 1], coef)
+        lin.add_w(off + np.arange(nc * N), ix_u[ci, kk], -coef)
     # objective: explicit quadratic form f = 1/2 w' H_f w + q_f' w (its gradient and
     # constant Hessian need no automatic differentiation: that cost more than the whole
     # NLP at 1000 intervals). Effort: the Radau quadrature of c^2 (exact for the
@@ -1615,7 +1692,7 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     Parameters
     ----------
     dae : CirculationDAE
-        Beat-averaged.
+        Beat-averaged, or pulsatile (then :func:`antig.ocp.phase.build_phase_transcription`).
     profile : GProfile
         G(t): the default of the G samples (or their initial guess with ``g_as_decision``).
     settings : OCPSettings
@@ -1642,7 +1719,8 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
     -------
     Transcription
         With ``dae``, ``profile``, ``settings`` and ``groups`` set; one command per group
-        (``"shared"``: one group of all bladders).
+        (``"shared"``: one group of all bladders). For a pulsatile DAE (G not a decision)
+        a :class:`antig.ocp.phase.PhaseTranscription`: the cardiac phase is the clock.
 
     Raises
     ------
@@ -1650,6 +1728,13 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
         If the model has no suit bladders or no resting state, or from
         :func:`circulation_stage` (an unknown signal, a DAE input with no role).
     """
+    if dae.fidelity == "pulsatile" and not g_as_decision:
+        # the beat is the clock (antig.ocp.phase: why)
+        from .phase import build_phase_transcription
+
+        return build_phase_transcription(dae, profile, settings, t0, t_end, elastic=elastic,
+                                         elastic_effort_weight=elastic_effort_weight,
+                                         parallelization=parallelization)
     bladders = list(dae.spec.suit.bladders)
     if not bladders:
         raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
