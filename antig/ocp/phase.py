@@ -49,6 +49,7 @@ import scipy.sparse as sp
 from ..model.dae import CirculationDAE
 from ..profiles import GProfile
 from ..simulate import input_expressions, simulate
+from .derivatives import _to_casadi
 from .transcription import (DEGREE, OCPSettings, StageModel, Transcription, circulation_stage, collocate,
                             radau_matrices)
 
@@ -561,4 +562,11 @@ def build_phase_transcription(dae: CirculationDAE, profile: GProfile, settings: 
                        "rate_up": (A_du - A_dt, -np.inf, 0.0), "rate_down": (A_du + A_dt, 0.0, np.inf)},
                  quadratic=quad, linear=lin)
     tr.ig_rate = np.concatenate([tr.ig_extra["rate_up"], tr.ig_extra["rate_down"]])
+    # the effort in time (kPa^2 s) is the final effort state, and the smoothness term the
+    # quadratic form above (collocate's quadrature of c^2 runs in sigma)
+    w_sym = tr.nlp["x"]
+    i_end = int(tr.ix_x[-1, -1, i_e])
+    tr.effort_fun = ca.Function("effort", [w_sym], [w_sym[i_end] * stage.x_scale[i_e]])
+    q = sp.csc_matrix((tr.n_w, tr.n_w)) if quad is None else quad
+    tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [0.5 * ca.bilin(_to_casadi(q * J_ref), w_sym, w_sym)])
     return tr
