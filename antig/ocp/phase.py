@@ -323,14 +323,7 @@ class PhaseTranscription(Transcription):
             w[self.ix_z] = Z[:, 1:] / self.stage.z_scale
         w[self.ix_u] = np.atleast_2d(np.asarray(u_of_t(time_of(self.t_grid)), dtype=float)) / self.c_scale[:, None]
         w = np.clip(w, self.lbx, self.ubx)
-        if self.ix_s is not None:
-            P = self.p_default if P is None else P
-            sg = np.array(self.signal_fun(w, P)).ravel()
-            thr = self.settings.min_mmHg if threshold is None else threshold
-            act = self.active_mask() if active is None else active
-            s = np.maximum(thr - sg, 0.0) * act
-            w[self.ix_s] = s / self.sig_scale
-            w[self.ix_S] = s.max() / self.sig_scale
+        self._guess_slacks(w, P, threshold, active)
         return np.clip(w, self.lbx, self.ubx)
 
 

@@ -878,16 +878,21 @@ class Transcription:
             w[iu] = np.clip(np.asarray(u_of_t(self.t_grid[i])) / self.c_scale, self.lbx[iu], self.ubx[iu])
         if self.ix_e is not None and self.profile is not None:
             w[self.ix_e] = self.exogenous(self.profile)[: self.ix_e.shape[0]]
-        if self.ix_s is not None:
-            sig = np.array(self.signal_fun(w, P)).ravel()
-            thr = self.settings.min_mmHg if threshold is None else threshold
-            act = self.active_mask() if active is None else active
-            s = np.maximum(thr - sig, 0.0) * act
-            w[self.ix_s] = s / self.sig_scale
-            w[self.ix_S] = s.max() / self.sig_scale
+        self._guess_slacks(w, P, threshold, active)
         if self.ix_P is not None:
             w[self.ix_P] = w[self.ix_u].max()
         return np.clip(w, self.lbx, self.ubx)
+
+    def _guess_slacks(self, w: np.ndarray, P, threshold, active) -> None:
+        # elastic problems: the slacks start at the guess's violation (in place)
+        if self.ix_s is None:
+            return
+        sig = np.array(self.signal_fun(w, self.p_default if P is None else P)).ravel()
+        thr = self.settings.min_mmHg if threshold is None else threshold
+        act = self.active_mask() if active is None else active
+        s = np.maximum(thr - sig, 0.0) * act
+        w[self.ix_s] = s / self.sig_scale
+        w[self.ix_S] = s.max() / self.sig_scale
 
 
 def variant_dae(dae: CirculationDAE, params: dict[str, float]) -> CirculationDAE:
