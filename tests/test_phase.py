@@ -90,6 +90,10 @@ def test_pulsatile_builds_on_the_phase_clock_and_keeps_its_profile(pulsatile_pro
     act = tr.active_mask()
     n0 = tr.info["intervals_per_segment"][0] * 3
     assert not act[: n0 - 1].any() and act[n0 - 1:].all()
+    assert np.array_equal(tr.parameter_vector(), tr.p_default)
+    # the resting state of a parameter variant is found on the beat-averaged model only
+    with pytest.raises(ValueError, match="model-parameter variants"):
+        tr.parameter_vector(params={"walls.arteries.A": 1.0})
     other = load_optimization_problem(PULSATILE, SMALL_INTERVALS, overrides={**SMALL, "profile.peak_g": 3.0})
     with pytest.raises(ValueError, match="G profile"):
         tr.parameter_vector(profile=other.problem.profile)

@@ -60,6 +60,10 @@ GUESS_DT_S = 0.005
 #: fewer collocation intervals per beat than this draw a warning (the valves open and close
 #: within a tenth of a beat)
 MIN_INTERVALS_PER_BEAT = 12
+#: why a pulsatile NLP takes no model-parameter variants
+PARAMS_MESSAGE = ("model-parameter variants of a pulsatile problem are not offered: its resting state is "
+                  "found on the beat-averaged model (antig.ocp.transcription.variant_dae); change the model "
+                  "file instead")
 #: scale of the time state, s per unit decision
 TIME_SCALE_S = 10.0
 #: the effort state's scale, as a fraction of J_ref (c_max^2 (t_end - t0))
@@ -223,7 +227,8 @@ class PhaseTranscription(Transcription):
         Parameters
         ----------
         params : dict of str to float, optional
-            New model parameter values (the initial state follows, as in the base method).
+            Must be empty: model-parameter variants of a pulsatile problem are not offered
+            (``PARAMS_MESSAGE``).
         profile : GProfile, optional
             Must be the profile of the build (or None).
         pressure_breathing : bool, optional
@@ -237,18 +242,17 @@ class PhaseTranscription(Transcription):
         Raises
         ------
         ValueError
-            For a ``profile`` other than the one of the build, or a ``pressure_breathing``
-            other than the settings'.
+            For ``params``, a ``profile`` other than the one of the build, or a
+            ``pressure_breathing`` other than the settings'.
         """
         if profile is not None and profile is not self.profile:
             raise ValueError("a pulsatile (phase-clock) NLP is built for its G profile: "
                              "build a new ProtectionOCP for another profile")
         if pressure_breathing is not None and bool(pressure_breathing) != bool(self.settings.pressure_breathing):
             raise ValueError("a pulsatile (phase-clock) NLP is built with its pressure-breathing setting")
-        P = super().parameter_vector(params=params)
         if params:
-            P[self.ix_p_x0] = self.initial_state(P[self.ix_p_x0][: self.info["nx_model"]])
-        return P
+            raise ValueError(PARAMS_MESSAGE)
+        return self.p_default.copy()
 
     def active_mask(self, gz_colloc=None) -> np.ndarray:
         """Where the path constraint holds, at the collocation points.

@@ -888,12 +888,22 @@ class ProtectionOCP:
         OptimizationResult
             Never raises for an infeasible problem: status "infeasible" with the smallest
             achievable peak violation in ``violation``.
+
+        Raises
+        ------
+        ValueError
+            For ``params`` on a pulsatile problem, or (pulsatile) a ``profile`` other than
+            the problem's: the phase clock's NLP is built for its profile and model.
         """
         prob, st = self.problem.problem, self.problem.settings
         tr = self.transcription
         profile = prob.profile if profile is None else profile
         t_all = time.perf_counter()
         params = dict(params or {})
+        if params and self.dae.fidelity == "pulsatile":
+            from .phase import PARAMS_MESSAGE
+
+            raise ValueError(PARAMS_MESSAGE)
         dae = variant_dae(self.dae, params) if params else self.dae
         P = tr.parameter_vector(params=None, profile=profile)
         P[tr.ix_p_model] = dae.p_values
