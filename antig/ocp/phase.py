@@ -477,7 +477,7 @@ def build_phase_transcription(dae: CirculationDAE, profile: GProfile, settings: 
     if N < MIN_INTERVALS_PER_BEAT * beats.sum():
         warnings.warn(f"{N} intervals over the {beats.sum():.1f} beats of the standard G-valve run are fewer than "
                       f"{MIN_INTERVALS_PER_BEAT} per beat: IPOPT may not converge (a 5-s problem at 7.5 per beat "
-                      "took 552 iterations and failed; at 12 per beat it solved in 32)", RuntimeWarning, stacklevel=2)
+                      "took 552 iterations and failed; at 12 per beat it solved in 41)", RuntimeWarning, stacklevel=2)
     if N < 2 * n_seg:
         raise ValueError(f"{N} intervals are too few for the {n_seg} segments of the phase clock (>= {2 * n_seg})")
     # intervals per segment in proportion to its beats (largest remainders, at least 2)
