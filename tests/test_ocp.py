@@ -313,7 +313,10 @@ def test_resolve_without_rebuild_matches_fresh_build():
 
 # --- problem files ----------------------------------------------------------------------
 
-@pytest.mark.parametrize("old,new,key", [
+PULSATILE = ROOT / "benchmarks" / "problems" / "ror-5g-pulsatile.toml"
+
+
+@pytest.mark.parametrize("old,new,key,base", [(*row, ROR) for row in [
     ("max_kPa = 69.0", "max_kPa = -5.0", "max_kPa"),                      # negative bound
     ("min_mmHg = 21.0", 'min_mmHg = "21"', "min_mmHg"),                   # a string
     ("[suit]\n", "[suit]\nbogus_psi = 1\n", "bogus_psi"),                 # unknown key
@@ -323,9 +326,12 @@ def test_resolve_without_rebuild_matches_fresh_build():
     ('transcription = "collocation"', 'transcription = "collocation"\nhomotopy = "always"', "homotopy"),
     ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "zero"', "initial_guess"),
     ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "no-such.csv"', "initial_guess"),
-])
-def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key):
-    text = ROR.read_text()
+]] + [(*row, PULSATILE) for row in [  # what the pulsatile phase clock does not offer
+    ('kind = "effort"', 'kind = "peak"', "kind"),
+    ('transcription = "collocation"', 'transcription = "multiple-shooting"', "transcription"),
+]])
+def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key, base):
+    text = base.read_text()
     assert old in text
     p = tmp_path / "bad.toml"
     p.write_text(text.replace(old, new, 1))

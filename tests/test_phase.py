@@ -13,12 +13,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from antig.cli import main
 from antig.model.dae import build_dae
 from antig.ocp.phase import PhaseTranscription, build_phase_transcription, events, phase_stage
 from antig.ocp.solve import ProtectionOCP, load_optimization_problem
 from antig.ocp.transcription import build_transcription
-from antig.problem import ProblemFileError
 from antig.simulate import input_expressions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,22 +98,6 @@ def test_pulsatile_builds_on_the_phase_clock_and_keeps_its_profile(pulsatile_pro
     few = type(op.settings)(**{**op.settings.__dict__, "intervals": 3})
     with pytest.raises(ValueError, match="too few"), pytest.warns(RuntimeWarning, match="per beat"):
         build_phase_transcription(dae, op.problem.profile, few, 0.0, 5.0)
-
-
-@pytest.mark.parametrize("old,new,key", [
-    ('kind = "effort"', 'kind = "peak"', "kind"),
-    ('transcription = "collocation"', 'transcription = "multiple-shooting"', "transcription"),
-])
-def test_pulsatile_problem_file_rejects_what_the_phase_clock_does_not_offer(tmp_path, capsys, old, new, key):
-    text = PULSATILE.read_text()
-    assert old in text
-    p = tmp_path / "bad.toml"
-    p.write_text(text.replace(old, new, 1))
-    with pytest.raises(ProblemFileError, match=key):
-        load_optimization_problem(p)
-    assert main(["solve", str(p), "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "Traceback" not in err and key in err and len(err.splitlines()) == 1
 
 
 @pytest.fixture(scope="module")
