@@ -4,10 +4,12 @@ Each variant is one change against ``default`` (what ``antig solve`` does: "auto
 derivatives -- per-collocation-point SX Jacobian and Hessian mapped over the points and
 assembled by constant sparse maps, :mod:`antig.ocp.derivatives`, compiled to C from 200
 intervals on -- IPOPT + MUMPS without MUMPS's scaling, ``mu_strategy adaptive``,
-``perturb_always_cd``, initial guess from a simulation of the standard G-valve). Every
+``perturb_always_cd``, MUMPS's arrays kept in the heap while IPOPT runs
+(:func:`antig.ocp.heap.solver_heap`), initial guess from a simulation of the standard
+G-valve). Every
 benchmark case starts with an empty compile cache (``solve_worker``), as a first-time
 user does. The hooks are ``build_transcription(..., parallelization=)`` and
-``make_solver(tr, options=, derivatives=)``.
+``make_solver(tr, options=, derivatives=)``, and ``heap`` around the IPOPT call.
 """
 
 from __future__ import annotations
@@ -16,11 +18,11 @@ from typing import Any
 
 __all__ = ["VARIANTS"]
 
-#: name -> what changes (keys: description, solver_options, parallelization, derivatives, guess)
+#: name -> what changes (keys: description, solver_options, parallelization, derivatives, guess, heap)
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {"description": "antig solve: auto derivatives (structured; compiled from 200 intervals), "
                                "map serial, exact Hessian, mu adaptive, perturb_always_cd, no MUMPS "
-                               "scaling, standard-valve guess"},
+                               "scaling, large blocks from the heap while IPOPT runs, standard-valve guess"},
     "structured": {"description": "structured derivatives on CasADi's SX virtual machine at every size "
                                   "(never compiled)",
                    "derivatives": "structured"},
@@ -45,6 +47,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
                     "solver_options": {"ipopt.mu_strategy": "monotone"}},
     "no-perturb-cd": {"description": "without perturb_always_cd (IPOPT's default inertia correction)",
                       "solver_options": {"ipopt.perturb_always_cd": "no"}},
+    "heap-default": {"description": "glibc's default malloc while IPOPT runs (MUMPS's arrays of more than "
+                                    "32 MB mmapped and zero-filled afresh at every factorisation) instead of "
+                                    "antig.ocp.heap.solver_heap",
+                     "heap": "default"},
     "guess-rest": {"description": "initial guess: 1-G resting state everywhere, commands 0",
                    "guess": "rest"},
     "guess-none": {"description": "initial guess: simulation without suit, commands 0",

@@ -329,7 +329,22 @@ def table(section) -> str:
         lines.append(f"sensitivity (dJ*/dA, dJ*/dB of the arteries, post-optimal KKT): {fmt_s(e['kkt_s_median'])} = "
                      f"{e['ratio_kkt_to_solve_median']:.3g} x one solve ({fmt_s(e['solve_s_median'])}); "
                      f"without building its functions {e['ratio_kkt_without_build_to_solve_median']:.3g} x")
+    pu = section.get("pulsatile", {})
+    if "iterations" in pu:  # a finished solve (status "optimal", "infeasible" or "failed")
+        sd = pu.get("standard") or {}
+
+        def num(x, spec):
+            return "-" if x is None else format(x, spec)
+        lines.append(f"pulsatile ({Path(str(pu.get('problem'))).name}, {pu.get('intervals')} intervals, "
+                     f"{pu.get('clock')} clock): {pu.get('status')} in {pu['iterations']} it, IPOPT "
+                     f"{fmt_s(pu.get('solve_s'))} ({fmt_s(pu.get('seconds_per_iteration'))} per it), build "
+                     f"{fmt_s(pu.get('build_s'))}, {pu.get('n_variables')} variables, peak RSS "
+                     f"{num(pu.get('peak_rss_mb'), '.0f')} MB; effort {num(pu.get('effort_kPa2_s'), '.0f')} kPa^2 s "
+                     f"at {num(pu.get('resim_min_margin_mmHg'), '.2f')} mmHg (standard valve "
+                     f"{num(sd.get('effort_kPa2_s'), '.0f')} at {num(sd.get('min_margin_mmHg'), '.2f')})")
     for k in ("resolve", "sensitivity", "pulsatile"):
+        if k == "pulsatile" and "iterations" in pu:
+            continue
         if k in section and section[k].get("status") != "ok":
             lines.append(f"{k}: {section[k]['status']}: {section[k].get('reason')}")
     if "profile" in section and section["profile"].get("ipopt_timing_statistics"):
@@ -399,7 +414,12 @@ def run(a) -> dict:
 
 
 def merge(files) -> dict:
-    """One solve section from the solve sections of several results files."""
+    """One solve section from the solve sections of several results files.
+
+    Later files win section by section, but for ``sizes`` (merged per size) and
+    ``fastpaths`` at the same number of intervals (merged per variant); a fitted exponent
+    is kept unless a later file fits one.
+    """
     import json
 
     section: dict[str, Any] = {}
@@ -409,7 +429,15 @@ def merge(files) -> dict:
         parts.append({"file": str(f), "started": part["started"], "sections": part["settings"]["only"],
                       "total_benchmark_s": part.get("total_benchmark_s")})
         for k, v in part.items():
-            if k not in section or k in SECTIONS or k.startswith("solve_exponent"):
+            if k == "sizes" and isinstance(section.get(k), dict):
+                section[k] = {**section[k], **v}  # per size: a later run of some sizes keeps the others
+            elif (k == "fastpaths" and isinstance(section.get(k), dict)
+                  and section[k].get("intervals") == v.get("intervals")):
+                section[k] = {**section[k], "variants": {**section[k]["variants"], **v["variants"]}}
+            elif k.startswith("solve_exponent"):
+                if v is not None:  # a run of one size fits no exponent: keep the one fitted before
+                    section[k] = v
+            elif k not in section or k in SECTIONS:
                 section[k] = v
     section["merged_from"] = parts
     section["targets"] = targets(section)

@@ -10,6 +10,7 @@ process so that the peak memory belongs to this case alone.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
@@ -22,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from antig.model.dae import build_dae
+from antig.ocp.heap import solver_heap
 from antig.ocp.solve import (_commands_from_inputs, load_optimization_problem, margin,
                              schedule_from_knots)
 from antig.ocp.transcription import build_transcription, effort_of, make_solver
@@ -92,7 +94,8 @@ def run_antig(a) -> dict:
         w0 = tr.initial_guess(xg, zg, lambda t: [ug(t)] * len(tr.groups), P)
         t4 = time.perf_counter()
         c4 = time.process_time()
-        sol = S(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+        with (contextlib.nullcontext() if var.get("heap") == "default" else solver_heap()):
+            sol = S(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
         t5 = time.perf_counter()
         c5 = time.process_time()
         s = S.stats()

@@ -85,6 +85,7 @@ from ..model.dae import CirculationDAE, build_dae
 from ..problem import ProblemFileError
 from ..profiles import GProfile
 from ..simulate import SuitSchedule, simulate
+from .heap import solver_heap
 from .transcription import (DEGREE, OCPSettings, Transcription, circulation_stage, collocate,
                             effort_of, linear_solver, make_solver, radau_matrices)
 
@@ -609,7 +610,8 @@ def solve_maneuver(op, verbose: bool = False):
     w0 = mt.initial_guess(interp(guess.x), interp(guess.z), lambda t: float(prob.profile(t)), u_guess)
     say(f"  NLP: {tr.n_w} variables, {tr.n_g} constraints, built in {build_s:.2f} s; solving...")
     ts = time.perf_counter()
-    sol = S(x0=w0, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    with solver_heap():
+        sol = S(x0=w0, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
     stats = S.stats()
     rstat = stats.get("return_status", "?")
     solver = {"name": "ipopt", "linear_solver": linear_solver(), "return_status": rstat,
@@ -648,7 +650,8 @@ def solve_maneuver(op, verbose: bool = False):
         backoff += -m + 0.1
         # the threshold lives in the bounds of the path rows: the same NLP and solver
         lbg_b, ubg_b = tr.signal_bounds(st.min_mmHg + backoff, mt.active)
-        solb = S(x0=w, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg_b, ubg=ubg_b)
+        with solver_heap():
+            solb = S(x0=w, p=tr.p_default, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg_b, ubg=ubg_b)
         stb = S.stats()
         solver["iterations"] += int(stb.get("iter_count", 0))
         solver["return_status"] = stb.get("return_status", "?")

@@ -31,6 +31,7 @@ from ..model.dae import VALVE_WIDTH_MMHG, VALVE_WIDTH_PARAM, CirculationDAE, bui
 from ..problem import Problem, ProblemFileError, load_problem, problem_path
 from ..profiles import GProfile
 from ..simulate import SimulationResult, SuitSchedule, read_suit_csv, simulate
+from .heap import solver_heap
 from .progress import IterationPrinter
 from .transcription import (DERIVATIVE_MODES, OCPSettings, Transcription, build_transcription, effort_of,
                             linear_solver, make_solver, variant_dae)
@@ -728,7 +729,8 @@ class ProtectionOCP:
         if lam_g is not None:
             args.update(lam_g0=lam_g, lam_x0=lam_x)
         ts, cs = time.perf_counter(), time.process_time()
-        sol = S(**args)
+        with solver_heap():
+            sol = S(**args)
         st = dict(S.stats())
         st["cpu_s"] = time.process_time() - cs
         return {"w": np.array(sol["x"]).ravel(), "lam_g": np.array(sol["lam_g"]).ravel(),

@@ -1,0 +1,99 @@
+"""Keep IPOPT's large work arrays in the heap while it runs (glibc on Linux).
+
+Why: during every iteration IPOPT and MUMPS allocate large arrays (the factors and their
+work space) and free them again. glibc serves blocks above its mmap threshold (which it
+raises by itself up to 32 MB) with fresh ``mmap`` pages and unmaps them on ``free``, so
+the kernel zero-fills every page again on first touch, at every iteration. In a profile
+of ror-7g at 300 intervals (``perf``, 2026-12-20) the kernel took 11.7 % of the samples
+(page faults, page zeroing, unmapping). With those blocks kept in the heap the same solve
+took 0.83x the CPU time (median of three alternated pairs) at the same peak memory
+(benchmarks/README.md, "Heap instead of mmap").
+
+:func:`solver_heap` does that around an IPOPT call: ``mallopt(M_MMAP_MAX, 0)`` (no
+mmapped blocks: large blocks come from the heap and, once freed, are reused) and a trim
+threshold of 1 GiB (glibc does not hand the freed top of the heap back between
+iterations). On exit it restores glibc's defaults and calls ``malloc_trim(0)``, so the
+memory goes back to the system once the solve is over. Elsewhere (macOS, Windows, musl)
+it does nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import sys
+import threading
+
+__all__ = ["solver_heap", "heap_tuning_available"]
+
+# mallopt parameters (glibc's malloc.h)
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_MAX = -4
+#: glibc's defaults, restored on exit (M_MMAP_MAX 65536 blocks, trim threshold 128 KiB)
+_DEFAULT_MMAP_MAX = 65536
+_DEFAULT_TRIM_THRESHOLD = 128 * 1024
+#: while IPOPT runs: keep up to 1 GiB of freed memory at the top of the heap
+_SOLVE_TRIM_THRESHOLD = 1 << 30
+
+_lock = threading.Lock()
+_depth = 0
+_libc_cache: list = []
+
+
+def _glibc():
+    """glibc's handle, or None where the C library is not glibc."""
+    if not _libc_cache:
+        libc = None
+        if sys.platform.startswith("linux"):
+            try:
+                cand = ctypes.CDLL("libc.so.6")
+                if all(hasattr(cand, f) for f in ("mallopt", "malloc_trim", "gnu_get_libc_version")):
+                    libc = cand
+            except OSError:
+                libc = None
+        _libc_cache.append(libc)
+    return _libc_cache[0]
+
+
+def heap_tuning_available() -> bool:
+    """Whether :func:`solver_heap` changes anything here (glibc's malloc on Linux).
+
+    Returns
+    -------
+    bool
+        True on Linux with glibc.
+    """
+    return _glibc() is not None
+
+
+@contextlib.contextmanager
+def solver_heap():
+    """Context manager: large blocks from the heap, not mmap, while IPOPT runs (module notes).
+
+    Nested uses apply the setting once (the outermost restores it). Process-wide, like
+    malloc itself.
+
+    Yields
+    ------
+    bool
+        Whether the setting was applied (:func:`heap_tuning_available`).
+    """
+    global _depth
+    libc = _glibc()
+    if libc is None:
+        yield False
+        return
+    with _lock:
+        _depth += 1
+        if _depth == 1:
+            libc.mallopt(_M_MMAP_MAX, 0)
+            libc.mallopt(_M_TRIM_THRESHOLD, _SOLVE_TRIM_THRESHOLD)
+    try:
+        yield True
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                libc.mallopt(_M_MMAP_MAX, _DEFAULT_MMAP_MAX)
+                libc.mallopt(_M_TRIM_THRESHOLD, _DEFAULT_TRIM_THRESHOLD)
+                libc.malloc_trim(0)
