@@ -108,6 +108,39 @@ def test_mesh_sequence_reaches_the_cold_optimum_with_fewer_fine_iterations():
     assert seq.solve(initial_guess=r_seq.schedule).solver["mesh_sequence"] == []
 
 
+def test_smoothness_continuation_reaches_the_direct_optimum_through_smoother_steps():
+    """``[objective] smoothness_continuation = [1.0, 0.1]`` on ror-7g (one optimum): the
+    cold solve solves smoothness 1.0, then 0.1 started from it, then the problem's 1e-3
+    started from that, and ends at the direct solve's optimum (to 1e-5 relative, IPOPT's
+    1e-6 on the O(1) scaled objective at both ends). Each step's optimum costs more than
+    the next, since a larger weight adds a larger nonnegative term: J_w1(u1) >= J_w2(u1)
+    >= J_w2(u2) where u2 is the w2 optimum (holds for the optimum that the next step
+    reaches from u1, unless IPOPT stops at a worse point)."""
+    from antig.ocp.solve import ProtectionOCP
+
+    over = {"solver.mesh_sequence": False, "solver.intervals": 40}
+    direct = ProtectionOCP(load_optimization_problem(ROR, overrides=over))
+    cont = ProtectionOCP(load_optimization_problem(
+        ROR, overrides={**over, "objective.smoothness_continuation": [1.0, 0.1]}))
+    assert cont.continued and not direct.continued and direct.smoother() is None
+    step = cont.smoother()
+    assert step.problem.settings.smoothness == 0.1 and step.problem.settings.smoothness_continuation == (1.0,)
+    assert step.smoother().problem.settings.smoothness == 1.0 and step.smoother().smoother() is None
+    r_d, r_c = direct.solve(), cont.solve()
+    assert r_d.status == r_c.status == "optimal"
+    s1, s2 = r_c.solver["smoothness_continuation"]
+    assert (s1["smoothness"], s2["smoothness"]) == (1.0, 0.1)
+    assert s1["status"] == s2["status"] == "optimal"
+    assert s1["objective"] >= s2["objective"] >= r_c.objective
+    assert r_c.solver["mesh_sequence"] == [] and r_d.solver["smoothness_continuation"] == []
+    assert abs(r_c.objective - r_d.objective) < 1e-5 * r_d.objective
+    # the run's iterations include the steps'
+    assert r_c.solver["iterations"] > s1["iterations"] + s2["iterations"]
+    # neither a warm re-solve nor a solve started from a given schedule goes through it
+    assert cont.solve(warm_start=r_c).solver["smoothness_continuation"] == []
+    assert cont.solve(initial_guess=r_c.schedule).solver["smoothness_continuation"] == []
+
+
 def test_failed_backoff_keeps_the_accepted_solution_and_its_status():
     """On 4 intervals the re-simulated margin of ror-7g's optimum is ~2.4 mmHg short, and
     the local back-off's first re-solve (threshold raised by the shortfall) is infeasible
@@ -326,9 +359,16 @@ PULSATILE = ROOT / "benchmarks" / "problems" / "ror-5g-pulsatile.toml"
     ('transcription = "collocation"', 'transcription = "collocation"\nhomotopy = "always"', "homotopy"),
     ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "zero"', "initial_guess"),
     ('transcription = "collocation"', 'transcription = "collocation"\ninitial_guess = "no-such.csv"', "initial_guess"),
+    # the smoothness continuation: a list, strictly decreasing, above the problem's weight,
+    # and not with the mesh sequence (which ror-7g turns on)
+    ("smoothness = 1e-3", "smoothness = 1e-3\nsmoothness_continuation = 3.0", "smoothness_continuation"),
+    ("smoothness = 1e-3", "smoothness = 1e-3\nsmoothness_continuation = [1.0, 3.0]", "smoothness_continuation"),
+    ("smoothness = 1e-3", "smoothness = 1e-3\nsmoothness_continuation = [1e-4]", "smoothness_continuation"),
+    ("smoothness = 1e-3", "smoothness = 1e-3\nsmoothness_continuation = [1.0]", "smoothness_continuation"),
 ]] + [(*row, PULSATILE) for row in [  # what the pulsatile phase clock does not offer
     ('kind = "effort"', 'kind = "peak"', "kind"),
     ('transcription = "collocation"', 'transcription = "multiple-shooting"', "transcription"),
+    ('kind = "effort"', 'kind = "effort"\nsmoothness_continuation = [1.0]', "smoothness_continuation"),
 ]])
 def test_bad_problem_file_exit_2_one_line(tmp_path, capsys, old, new, key, base):
     text = base.read_text()
@@ -408,26 +448,29 @@ def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
 
 @pytest.mark.slow
 def test_gor_9g_optimum_is_mesh_converged(shipped):
-    """gor-9g-bladders has several local optima (leg-squeeze patterns), and cold solves on
-    different grids reach different ones (docs/optimisation.md: 22 769 kPa^2 s at 200
-    intervals, 19 949 at 400, 2026-12-18). Mesh convergence of ONE optimum: the shipped
-    grid's schedule seeds a solve on twice the intervals, and that optimum's schedule seeds
-    a solve back on the shipped grid; the two must agree to 1 % in re-simulated effort
-    (measured 19 920 and 20 047, 0.64 %; 19 951 and 20 076, 0.63 %, with MUMPS's scaling
-    off; from the mesh sequence's 200-interval optimum, an option this problem does not
-    use, 22 393 and 22 260, 0.60 %)."""
+    """gor-9g-bladders has several local optima (leg-squeeze patterns). Its cold solve goes
+    through the smoothness continuation (weights 30, 10 and 3 s^2 before its own 1 s^2), so
+    solves on different grids follow the same branch of optima. Two cold solves, on the
+    shipped 400 intervals and on 800, must agree to 1 % in objective (the issue's mesh
+    check). Measured 2026-12-20 through the whole continuation, objectives on 400 / 800
+    intervals: 37 964 / 37 916 (30 s^2), 29 570 / 29 531 (10), 24 279 / 24 226 (3) and
+    21 599 / 21 466 kPa^2 s (1, the problem: 0.62 %). The effort part of it moves more,
+    19 849 / 19 612 (1.2 %: the finer grid trades a little more smoothness term for less
+    effort), so it is held to 2 %. Without the continuation, cold solves on 200 and 400
+    intervals reached optima 12 % apart (docs/optimisation.md, "Smoothness
+    continuation")."""
     from antig.ocp.solve import ProtectionOCP
 
     res = _solve_shipped(shipped, "gor-9g-bladders")
     n = res.solver["intervals"]
-    path = ROOT / "problems" / "gor-9g-bladders.toml"
-    fine = ProtectionOCP(load_optimization_problem(path, 2 * n)).solve(initial_guess=res.schedule)
-    back = ProtectionOCP(load_optimization_problem(path, n)).solve(initial_guess=fine.schedule)
-    for r in (fine, back):
+    assert n == 400 and [e["smoothness"] for e in res.solver["smoothness_continuation"]] == [30.0, 10.0, 3.0]
+    fine = ProtectionOCP(load_optimization_problem(ROOT / "problems" / "gor-9g-bladders.toml", 2 * n)).solve()
+    for r in (res, fine):
         assert r.status == "optimal", r.solver
         assert r.solver["valve_width_mmHg"] == 0.5 and r.solver["homotopy"] == []  # solved directly
         assert r.min_margin_mmHg >= -0.5
-    assert abs(fine.effort_kPa2_s - back.effort_kPa2_s) / fine.effort_kPa2_s < 0.01
+    assert abs(fine.objective - res.objective) / fine.objective < 0.01
+    assert abs(fine.effort_kPa2_s - res.effort_kPa2_s) / fine.effort_kPa2_s < 0.02
 
 
 @pytest.mark.slow

@@ -64,7 +64,8 @@ RESULT_FIELDS = {
     "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
     "solver": ["name", "linear_solver", "transcription", "return_status", "iterations", "solve_time_s",
                "build_time_s", "total_time_s", "n_variables", "n_constraints", "intervals", "backoff_mmHg",
-               "valve_width_mmHg", "homotopy", "initial_guess", "derivatives", "mesh_sequence", "clock", "beats"],
+               "valve_width_mmHg", "homotopy", "initial_guess", "derivatives", "mesh_sequence",
+               "smoothness_continuation", "clock", "beats"],
     "files.model": ["path", "sha256"],
     "versions": ["antig", "casadi", "numpy", "scipy", "python"],
 }
@@ -336,6 +337,8 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
             "derivatives": sv.get("derivatives"),
             # coarser grids solved first to start this one (maneuver problems: none)
             "mesh_sequence": sv.get("mesh_sequence", []),
+            # larger smoothness weights solved first to start this one
+            "smoothness_continuation": sv.get("smoothness_continuation", []),
             # the NLP's independent variable: "time", or "phase" for the pulsatile fidelity
             "clock": sv.get("clock", "time"),
             "beats": sv.get("beats"),

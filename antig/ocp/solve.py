@@ -45,7 +45,7 @@ OBJECTIVES = ("effort", "effort-l1", "peak")
 OBJECTIVE_UNITS = {"effort": "kPa^2 s", "effort-l1": "kPa s", "peak": "kPa"}
 TRANSCRIPTIONS = ("collocation", "multiple-shooting")
 _CONSTRAINT_KEYS = {"signal", "min_mmHg", "from_s", "above_g"}
-_OBJECTIVE_KEYS = {"kind", "smoothness"}
+_OBJECTIVE_KEYS = {"kind", "smoothness", "smoothness_continuation"}
 _SOLVER_KEYS = {"transcription", "intervals", "fidelity", "tol", "max_iter", "derivatives", "homotopy",
                 "initial_guess", "mesh_sequence"}
 #: [solver] homotopy: "auto" (when a cold solve fails, re-solve through the valve-width
@@ -438,6 +438,16 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
         _fail(path, "[objective] key 'kind'", f"{kind!r} is not one of {', '.join(OBJECTIVES)}")
     st.objective = kind
     st.smoothness = _num(path, "[objective] key 'smoothness'", obj.get("smoothness", 1e-3), 0, 1e6)
+    cont = obj.get("smoothness_continuation", [])
+    where = "[objective] key 'smoothness_continuation'"
+    if not isinstance(cont, list):
+        _fail(path, where, f"expected a list of smoothness weights (s^2), got {cont!r}")
+    cont = [_num(path, where, w, 0, 1e6) for w in cont]
+    if any(a <= b for a, b in zip(cont, cont[1:] + [st.smoothness])):
+        _fail(path, where, f"{cont} must decrease strictly, to above the problem's smoothness {st.smoothness:g}")
+    if cont and maneuver is not None:
+        _fail(path, where, "maneuver-limit problems solve their own objective directly")
+    st.smoothness_continuation = tuple(cont)
     bl = suit.get("bladders", "shared")
     if bl not in ("shared", "separate"):
         _fail(path, "[suit] key 'bladders'", f"{bl!r} is not 'shared' or 'separate'")
@@ -497,6 +507,11 @@ def load_optimization_problem(path_or_name, intervals: int | None = None,
                   "transcribed by collocation")
         if seq:
             _fail(path, "[solver] key 'mesh_sequence'", "the pulsatile fidelity solves on one grid")
+        if st.smoothness_continuation:
+            _fail(path, "[objective] key 'smoothness_continuation'", "the pulsatile fidelity solves its "
+                  "objective directly")
+    if seq and st.smoothness_continuation:
+        _fail(path, "[objective] key 'smoothness_continuation'", "give it or [solver] mesh_sequence, not both")
     pbg = suit.get("pressure_breathing", False)
     st.pressure_breathing = bool(pbg) if isinstance(pbg, bool) else pbg
 
@@ -633,6 +648,11 @@ class ProtectionOCP:
     first solves :meth:`coarse`, the same problem on half the intervals (itself
     sequenced), and starts from the re-simulation of its optimal schedule. Warm re-solves
     do not use it.
+
+    Smoothness continuation (``[objective] smoothness_continuation``, beat-averaged
+    problems: :attr:`continued`): a cold solve first solves :meth:`smoother`, the same
+    problem with the last, smallest continuation weight (itself continued from the larger
+    ones), and starts from the re-simulation of its optimal schedule.
     """
 
     def __init__(self, problem, intervals: int | None = None, free: tuple[str, ...] = (),
@@ -659,6 +679,7 @@ class ProtectionOCP:
         self.solver_function(warm=False)
         self.sequenced = (st.mesh_sequence and self.dae.fidelity == "beat-averaged"
                           and st.intervals >= 2 * MESH_SEQUENCE_MIN_INTERVALS)
+        self.continued = bool(st.smoothness_continuation) and self.dae.fidelity == "beat-averaged"
         self.build_s = time.perf_counter() - tb
 
     def coarse(self) -> "ProtectionOCP | None":
@@ -678,6 +699,27 @@ class ProtectionOCP:
             return None
         st = self.problem.settings
         return ProtectionOCP(OptimizationProblem(self.problem.problem, replace(st, intervals=(st.intervals + 1) // 2)),
+                             verbose=self.verbose, dae=self.dae)
+
+    def smoother(self) -> "ProtectionOCP | None":
+        """The smoothness continuation's previous step: this problem with the last weight of
+        ``[objective] smoothness_continuation`` (itself continued from the weights before it).
+
+        Built anew at each call, like :meth:`coarse`.
+
+        Returns
+        -------
+        ProtectionOCP or None
+            On the same grid with ``smoothness`` = the last continuation weight, sharing
+            this problem's DAE; None when this problem is not continued
+            (:attr:`continued`).
+        """
+        if not self.continued:
+            return None
+        st = self.problem.settings
+        *rest, w = st.smoothness_continuation
+        return ProtectionOCP(OptimizationProblem(self.problem.problem,
+                                                 replace(st, smoothness=w, smoothness_continuation=tuple(rest))),
                              verbose=self.verbose, dae=self.dae)
 
     def _say(self, *a):
@@ -879,7 +921,8 @@ class ProtectionOCP:
             initial_guess``); a path is read as a schedule CSV (e.g. another grid's
             ``schedule.csv``). Ignored with ``warm_start``. With a mesh sequence
             (:meth:`coarse`), "standard" and "none" start the coarsest level; a
-            schedule starts this grid (no sequence).
+            schedule starts this grid (no sequence). Likewise with a smoothness
+            continuation (:meth:`smoother`): they start its largest weight.
         elastic : bool
             When the solve is not optimal, re-solve with slack on the path constraint to
             report the smallest achievable violation (the mesh sequence's coarse levels
@@ -922,20 +965,24 @@ class ProtectionOCP:
         guess = st.initial_guess if initial_guess is None else initial_guess
         if isinstance(guess, (str, Path)) and str(guess) not in INITIAL_GUESSES:
             guess = read_suit_csv(guess, tuple(bl))
-        sequence = []
-        # the sequence starts from the generic guesses; a given schedule seeds this grid
-        if warm_start is None and self.sequenced and isinstance(guess, str):
+        sequence = []  # the mesh sequence's coarser levels, or the continuation's smoother steps
+        # both start from the generic guesses; a given schedule seeds this problem itself
+        if warm_start is None and (self.sequenced or self.continued) and isinstance(guess, str):
             # mesh sequence: the optimum on half the intervals, re-simulated, starts this
-            # grid (its IPOPT iterations are fewer than a cold start's, ~20 against ~60)
-            coarse = self.coarse()
-            self._say(f"  mesh sequence: {coarse.transcription.N} intervals first")
-            rc = coarse.solve(params=params, profile=profile, backoff=False, initial_guess=guess,
-                              elastic=False, _baselines=(baselines, base_res))
-            del coarse
-            inner = rc.solver["mesh_sequence"]
-            # a level's own iterations and time: its result counts its coarser levels too
-            sequence = [*inner, {"intervals": rc.solver["intervals"], "status": rc.status,
-                                 "return_status": rc.solver["return_status"],
+            # grid (its IPOPT iterations are fewer than a cold start's, ~20 against ~60);
+            # smoothness continuation: the optimum with the next larger smoothness weight
+            prior = self.coarse() if self.sequenced else self.smoother()
+            key = "mesh_sequence" if self.sequenced else "smoothness_continuation"
+            self._say(f"  mesh sequence: {prior.transcription.N} intervals first" if self.sequenced else
+                      f"  smoothness continuation: smoothness {prior.problem.settings.smoothness:g} first")
+            rc = prior.solve(params=params, profile=profile, backoff=False, initial_guess=guess,
+                             elastic=False, _baselines=(baselines, base_res))
+            step = ({"intervals": rc.solver["intervals"]} if self.sequenced else
+                    {"smoothness": prior.problem.settings.smoothness, "objective": rc.objective})
+            del prior
+            inner = rc.solver[key]
+            # a step's own iterations and time: its result counts the steps before it too
+            sequence = [*inner, {**step, "status": rc.status, "return_status": rc.solver["return_status"],
                                  "iterations": rc.solver["iterations"] - sum(e["iterations"] for e in inner),
                                  "solve_time_s": rc.solver["solve_time_s"] - sum(e["solve_time_s"] for e in inner),
                                  "effort_kPa2_s": rc.effort_kPa2_s, "min_margin_mmHg": rc.min_margin_mmHg}]
@@ -1007,7 +1054,9 @@ class ProtectionOCP:
                   "clock": tr.clock,
                   "derivatives": tr.resolved_derivatives(st.derivatives),
                   # the coarser grids solved first (mesh sequence), coarsest first
-                  "mesh_sequence": sequence,
+                  "mesh_sequence": sequence if self.sequenced else [],
+                  # the larger smoothness weights solved first, largest first
+                  "smoothness_continuation": sequence if self.continued else [],
                   # the venous valves' opening width of the NLP (the model's unless the
                   # homotopy stopped short of it); baselines and re-simulations use the model's
                   "valve_width_mmHg": (VALVE_WIDTH_MMHG if i_w is None else float(P[tr.ix_p_model][i_w])),

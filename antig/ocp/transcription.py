@@ -175,6 +175,11 @@ class OCPSettings:
         the initial guess of a cold solve: the standard G-valve, no suit, or a given
         schedule (``[solver] initial_guess = "FILE.csv"``, e.g. another grid's
         ``schedule.csv``).
+    smoothness_continuation : tuple of float
+        Larger smoothness weights (s^2 for "effort"), strictly decreasing: a cold solve
+        first solves the problem with each of them in turn, each started from the
+        re-simulated optimum of the one before, and starts the problem's own weight from
+        the last (:meth:`antig.ocp.solve.ProtectionOCP.solve`). Empty: solve directly.
     """
 
     signal: str = "p_eye"
@@ -196,6 +201,7 @@ class OCPSettings:
     homotopy: str = "auto"  # "auto" | "valve-width" | "none"
     initial_guess: object = "standard"  # "standard" | "none" | SuitSchedule
     mesh_sequence: bool = False
+    smoothness_continuation: tuple[float, ...] = ()
 
 
 @dataclass
