@@ -181,14 +181,16 @@ def test_mesh_sequence_must_be_a_boolean(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 120)])
+@pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 120), ("sacm", 300)])
 def test_objective_converges_with_intervals(name, coarse):
     # ror-7g: was a strict expected failure (5.6 % between 80 and 160 intervals on the
     # suit-alone formulation, whose constraint is active over most of the plateau); with
     # pressure breathing (problems/ror-7g.toml since the high-G recalibration) the effort
     # agrees to better than 1 % between the two grids, and the strict xfail failed.
     # air-combat-50s from its shipped 120 intervals: 3419.6 and 3401.0 kPa^2 s at 120 and
-    # 240 (0.54 %; 3551.7 at 60, 2026-12-15). sacm and gor-9g-bladders: docs/optimisation.md.
+    # 240 (0.54 %; 3551.7 at 60, 2026-12-15). sacm from its shipped 300 intervals (it converges
+    # slowly below them: 7.1 % from 75 to 150): 5503.1 and 5518.5 kPa^2 s at 300 and 600
+    # (0.28 %, 2026-12-20; about 5 minutes). gor-9g-bladders: test_gor_9g_optimum_is_mesh_converged.
     path = ROOT / "problems" / f"{name}.toml"
     res = solve_problem(path, intervals=coarse)
     fine = solve_problem(path, intervals=2 * coarse)
