@@ -679,7 +679,10 @@ class ProtectionOCP:
         self.solver_function(warm=False)
         self.sequenced = (st.mesh_sequence and self.dae.fidelity == "beat-averaged"
                           and st.intervals >= 2 * MESH_SEQUENCE_MIN_INTERVALS)
-        self.continued = bool(st.smoothness_continuation) and self.dae.fidelity == "beat-averaged"
+        # (the problem-file loader refuses both; settings made in Python with both get the
+        # mesh sequence, whose coarsest level is then continued)
+        self.continued = (bool(st.smoothness_continuation) and self.dae.fidelity == "beat-averaged"
+                          and not self.sequenced)
         self.build_s = time.perf_counter() - tb
 
     def coarse(self) -> "ProtectionOCP | None":
