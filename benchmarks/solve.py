@@ -232,18 +232,52 @@ def run_sensitivity(a, section):
 
 
 def run_pulsatile(a, section):
-    """The 30-s pulsatile case (benchmarks/problems/ror-5g-pulsatile.toml, 1500 intervals on
-    the phase clock), one cold solve capped at 200 IPOPT iterations: NLP size, build, time
-    per iteration, status, effort and re-simulated margin against the standard G-valve."""
+    """The 30-s pulsatile case (benchmarks/problems/ror-5g-pulsatile.toml on the phase clock):
+    ``--repeats`` cold solves (each with its build; capped at 200 IPOPT iterations), then the
+    baseline in the same run: the same problem on a fixed time grid, capped at
+    ``--pulsatile-cap-factor`` times antig's median IPOPT CPU time (at most
+    ``--pulsatile-cap`` s). Ratio: the baseline's time to a solution as good as antig's
+    (effort within 0.1 %, re-simulated margin at least antig's) over antig's, or, when it
+    reaches none, its CPU time used over antig's (a lower bound)."""
     path = Path(__file__).resolve().parent / "problems" / "ror-5g-pulsatile.toml"
-    n = 8 if a.quick else 1500
-    log(f"[solve] pulsatile: {path.name}, {n} intervals ...")
+    n = 8 if a.quick else a.pulsatile_intervals
+    log(f"[solve] pulsatile: {path.name}, {n} intervals, {a.repeats} cold solves ...")
     w = _worker(["--problem", str(path), "--intervals", str(n), "--method", "pulsatile",
-                 "--max-iter", "5" if a.quick else "200"], a.timeout)
+                 "--max-iter", "5" if a.quick else "200", "--repeats", str(a.repeats),
+                 "--budget", str(a.budget)], a.timeout)
+    reps = w.get("repeats") or []
+    for key in ("solve_s", "solve_cpu_s", "build_s", "iterations", "seconds_per_iteration", "effort_kPa2_s",
+                "resim_min_margin_mmHg"):
+        vals = [r[key] for r in reps if r.get(key) is not None]
+        if vals:
+            w[f"{key}_median"] = median(vals)
+    w["runs"] = len(reps)
     section["pulsatile"] = w
-    log(f"[solve]   pulsatile: {w.get('n_variables')} variables, build {fmt_s(w.get('build_s'))}, "
-        f"{w.get('iterations')} it in {fmt_s(w.get('solve_s'))}, {w.get('return_status')}, effort "
+    log(f"[solve]   pulsatile: {w.get('n_variables')} variables, {len(reps)} runs, IPOPT median "
+        f"{fmt_s(w.get('solve_s_median'))} ({w.get('iterations_median')} it), {w.get('status')}, effort "
         f"{w.get('effort_kPa2_s')} kPa^2 s at a margin of {w.get('resim_min_margin_mmHg')} mmHg")
+    if "solve_cpu_s_median" not in w:
+        return
+    _checkpoint(a, section)
+    t_antig = w["solve_cpu_s_median"]
+    cap = min(a.pulsatile_cap, max(10.0, a.pulsatile_cap_factor * t_antig))
+    log(f"[solve] pulsatile baseline: the same problem on a fixed time grid, cap {cap:.0f} s CPU ...")
+    b = _worker(["--problem", str(path), "--intervals", str(n), "--method", "pulsatile-time", "--cap", str(cap)],
+                a.timeout + cap)
+    b.pop("stdout", None)
+    if "return_status" in b:
+        reached = bool(b.get("success")) and w.get("status") == "optimal" \
+            and b["resim_effort_kPa2_s"] <= w["effort_kPa2_s"] * 1.001 \
+            and b["resim_min_margin_mmHg"] >= w["resim_min_margin_mmHg"]
+        b["reached"] = reached
+        b["antig_solve_cpu_s"] = t_antig
+        if reached:
+            b["ratio_time_to_solution_over_antig"] = b["solve_cpu_s"] / t_antig
+        else:
+            b["ratio_lower_bound"] = b["solve_cpu_s"] / t_antig  # no solution: at least this
+    w["baseline_time_grid"] = b
+    log(f"[solve]   time grid: {b.get('return_status')} after {b.get('iterations')} it "
+        f"({fmt_s(b.get('solve_cpu_s'))} CPU), reached antig's solution: {b.get('reached')}")
 
 
 def targets(section) -> dict:
@@ -336,12 +370,24 @@ def table(section) -> str:
         def num(x, spec):
             return "-" if x is None else format(x, spec)
         lines.append(f"pulsatile ({Path(str(pu.get('problem'))).name}, {pu.get('intervals')} intervals, "
-                     f"{pu.get('clock')} clock): {pu.get('status')} in {pu['iterations']} it, IPOPT "
-                     f"{fmt_s(pu.get('solve_s'))} ({fmt_s(pu.get('seconds_per_iteration'))} per it), build "
-                     f"{fmt_s(pu.get('build_s'))}, {pu.get('n_variables')} variables, peak RSS "
+                     f"{pu.get('clock')} clock, median of {pu.get('runs', 1)} cold solves): {pu.get('status')} in "
+                     f"{pu.get('iterations_median', pu['iterations'])} it, IPOPT "
+                     f"{fmt_s(pu.get('solve_s_median', pu.get('solve_s')))} "
+                     f"({fmt_s(pu.get('seconds_per_iteration_median', pu.get('seconds_per_iteration')))} per it), "
+                     f"build {fmt_s(pu.get('build_s'))} (first run), {pu.get('n_variables')} variables, peak RSS "
                      f"{num(pu.get('peak_rss_mb'), '.0f')} MB; effort {num(pu.get('effort_kPa2_s'), '.0f')} kPa^2 s "
                      f"at {num(pu.get('resim_min_margin_mmHg'), '.2f')} mmHg (standard valve "
                      f"{num(sd.get('effort_kPa2_s'), '.0f')} at {num(sd.get('min_margin_mmHg'), '.2f')})")
+        b = pu.get("baseline_time_grid") or {}
+        if "return_status" in b:
+            ratio = (f"{b['ratio_time_to_solution_over_antig']:.3g}" if b.get("reached") else
+                     f">= {b.get('ratio_lower_bound', float('nan')):.3g}")
+            lines.append(f"  baseline, the same problem on a fixed time grid (cap {b.get('cap_cpu_s', 0):.0f} s CPU): "
+                         f"{b['return_status']} after {b.get('iterations')} it ({fmt_s(b.get('solve_cpu_s'))} CPU), "
+                         f"last constraint violation {num(b.get('final_inf_pr'), '.3g')}, re-simulated "
+                         f"{num(b.get('resim_effort_kPa2_s'), '.0f')} kPa^2 s at "
+                         f"{num(b.get('resim_min_margin_mmHg'), '.2f')} mmHg; reached antig's solution: "
+                         f"{b.get('reached')}; ratio {ratio}")
     for k in ("resolve", "sensitivity", "pulsatile"):
         if k == "pulsatile" and "iterations" in pu:
             continue
@@ -373,6 +419,12 @@ def parse_args(argv=None):
     ap.add_argument("--budget", type=float, default=None,
                     help="per case: stop repeating after this many s (default 600; the runs done are recorded)")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per case: kill the child after this many s")
+    ap.add_argument("--pulsatile-intervals", type=int, default=750,
+                    help="pulsatile: intervals (750; the optimum is within 0.004 %% of 1500's)")
+    ap.add_argument("--pulsatile-cap-factor", type=float, default=10.0,
+                    help="pulsatile baseline: CPU cap as a multiple of antig's median IPOPT CPU time (10)")
+    ap.add_argument("--pulsatile-cap", type=float, default=1800.0,
+                    help="pulsatile baseline: the cap's ceiling, s (1800; 10 with --quick)")
     ap.add_argument("--output", type=Path, default=None)
     ap.add_argument("--merge", type=Path, nargs="+", default=None, metavar="FILE",
                     help="combine the solve sections of results files written by runs of different "
@@ -394,6 +446,8 @@ def parse_args(argv=None):
     if a.quick:
         a.controls = min(a.controls, 5)
     a.budget = a.budget or (60.0 if a.quick else 600.0)
+    if a.quick:
+        a.pulsatile_cap = min(a.pulsatile_cap, 10.0)
     a.output = a.output or RESULTS_DIR / ("latest-quick.json" if a.quick else "latest.json")
     return a
 

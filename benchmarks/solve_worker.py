@@ -240,36 +240,94 @@ def run_scipy(a) -> dict:
 
 
 def run_pulsatile(a) -> dict:
-    """One cold solve of the pulsatile case through ``ProtectionOCP`` (the phase clock of
+    """Cold solves of the pulsatile case through ``ProtectionOCP`` (the phase clock of
     antig.ocp.phase; the NLP starts from the simulations' warmed-up state), IPOPT capped at
-    ``--max-iter`` iterations, with the local back-off of every antig solve."""
+    ``--max-iter`` iterations, with the local back-off of every antig solve: ``--repeats``
+    times (until ``--budget`` s), each with its own build (the first pays any compile)."""
     from antig.ocp.solve import OptimizationProblem, ProtectionOCP
     from dataclasses import replace
 
     op = load_optimization_problem(a.problem, a.intervals)
     op = OptimizationProblem(op.problem, replace(op.settings, max_iter=a.max_iter))
-    c0, t0 = time.process_time(), time.perf_counter()
-    ocp = ProtectionOCP(op)
-    build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-    c1 = time.process_time()
-    res = ocp.solve()
-    s = res.solver
-    return {"method": "pulsatile", "problem": str(a.problem), "intervals": a.intervals, "max_iter": a.max_iter,
-            "build_s": build_s, "build_cpu_s": build_cpu_s, "solve_s": s["solve_time_s"],
-            "call_cpu_s": time.process_time() - c1, "iterations": s["iterations"],
-            "return_status": s["return_status"], "status": res.status, "n_variables": s["n_variables"],
-            "n_constraints": s["n_constraints"], "resim_min_margin_mmHg": res.min_margin_mmHg,
-            "effort_kPa2_s": res.effort_kPa2_s, "backoff_mmHg": s.get("backoff_mmHg"), "clock": s.get("clock"),
-            "beats": s.get("beats"), "derivatives": s.get("derivatives"),
-            "standard": res.baselines["standard"],
-            "seconds_per_iteration": s["solve_time_s"] / max(s["iterations"], 1)}
+    reps, started, out = [], time.perf_counter(), {}
+    for k in range(max(1, a.repeats)):
+        c0, t0 = time.process_time(), time.perf_counter()
+        ocp = ProtectionOCP(op)
+        build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+        c1 = time.process_time()
+        res = ocp.solve()
+        s = res.solver
+        reps.append({"build_s": build_s, "build_cpu_s": build_cpu_s, "solve_s": s["solve_time_s"],
+                     "solve_cpu_s": s.get("solve_cpu_s"), "call_cpu_s": time.process_time() - c1,
+                     "iterations": s["iterations"], "return_status": s["return_status"], "status": res.status,
+                     "effort_kPa2_s": res.effort_kPa2_s, "resim_min_margin_mmHg": res.min_margin_mmHg,
+                     "seconds_per_iteration": s["solve_time_s"] / max(s["iterations"], 1)})
+        if k == 0:
+            # the first repeat's details (the repeats solve the same NLP from the same start)
+            out = {"method": "pulsatile", "problem": str(a.problem), "intervals": a.intervals,
+                   "max_iter": a.max_iter, **reps[0], "n_variables": s["n_variables"],
+                   "n_constraints": s["n_constraints"], "backoff_mmHg": s.get("backoff_mmHg"),
+                   "clock": s.get("clock"), "beats": s.get("beats"), "derivatives": s.get("derivatives"),
+                   "standard": res.baselines["standard"]}
+        del ocp, res
+        if time.perf_counter() - started > a.budget:
+            break
+    out["repeats"] = reps
+    return out
+
+
+def run_pulsatile_time(a) -> dict:
+    """The pulsatile baseline: the same problem transcribed on a fixed TIME grid (what
+    direct collocation in time gives, ``build_transcription(..., clock="time")``), started
+    from the standard-valve simulation like antig, IPOPT capped at ``--cap`` CPU seconds.
+    Records how far it got: status, iterations, the constraint violation of its last
+    iterate, and that iterate's schedule re-simulated (effort, margin)."""
+    op = load_optimization_problem(a.problem, a.intervals)
+    prob, st = op.problem, op.settings
+    dae = build_dae(prob.model, prob.fidelity)
+    t0, t_end = float(prob.profile.knots[0][0]), float(prob.t_end_s)
+    c0, tb = time.process_time(), time.perf_counter()
+    tr = build_transcription(dae, prob.profile, st, t0, t_end, clock="time")
+    S = make_solver(tr, options={"ipopt.max_cpu_time": float(a.cap), "ipopt.max_iter": 100000})
+    build_s, build_cpu_s = time.perf_counter() - tb, time.process_time() - c0
+    std = simulate(dae, prob.profile, suit="standard", pressure_breathing=prob.pressure_breathing,
+                   t_end=t_end, dt=RESIM_DT_S)
+    c = _commands_from_inputs(dae, prob.profile, "standard", prob.pressure_breathing, std.t)[0]
+
+    def interp(arr):
+        return lambda t: np.array([np.interp(t, std.t, arr[:, i]) for i in range(arr.shape[1])])
+    P = tr.parameter_vector()
+    # as antig: the NLP starts from the periodic 1-G state the simulations' warm-up reaches
+    P[tr.ix_p_x0] = tr.initial_state(std.x[0])
+    lbg, ubg = tr.signal_bounds(st.min_mmHg, tr.active_mask())
+    w0 = tr.initial_guess(interp(std.x), interp(std.z), lambda t: [float(np.interp(t, std.t, c))] * len(tr.groups), P)
+    c1, t1 = time.process_time(), time.perf_counter()
+    with solver_heap():
+        sol = S(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=ubg)
+    solve_s, solve_cpu_s = time.perf_counter() - t1, time.process_time() - c1
+    s = S.stats()
+    inf_pr = list(s.get("iterations", {}).get("inf_pr", []))
+    w = np.array(sol["x"]).ravel()
+    U = tr.commands_kPa(w)
+    cmds = {b: np.maximum(U[i], 0.0) for i, grp in enumerate(tr.groups) for b in grp}
+    eff, m = resim_margin(dae, prob, st, tr.t_grid, cmds)
+    return {"method": "pulsatile-time", "problem": str(a.problem), "intervals": a.intervals, "clock": "time",
+            "cap_cpu_s": float(a.cap), "n_variables": tr.n_w, "n_constraints": int(tr.n_g),
+            "build_s": build_s, "build_cpu_s": build_cpu_s, "solve_s": solve_s, "solve_cpu_s": solve_cpu_s,
+            "iterations": int(s.get("iter_count", -1)), "return_status": s.get("return_status"),
+            "success": bool(s.get("success")), "final_inf_pr": inf_pr[-1] if inf_pr else None,
+            "min_inf_pr": min(inf_pr) if inf_pr else None,
+            "objective_kPa2_s": float(sol["f"]) * tr.info["J_ref"],
+            "resim_effort_kPa2_s": eff, "resim_min_margin_mmHg": m,
+            "seconds_per_iteration": solve_s / max(int(s.get("iter_count", 1)), 1)}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.solve_worker")
     ap.add_argument("--problem", default="ror-7g")
     ap.add_argument("--intervals", type=int, default=300)
-    ap.add_argument("--method", choices=["ocp", "antig", "opti", "scipy", "resolve", "sensitivity", "pulsatile"],
+    ap.add_argument("--method", choices=["ocp", "antig", "opti", "scipy", "resolve", "sensitivity", "pulsatile",
+                                         "pulsatile-time"],
                     default="antig")
     ap.add_argument("--max-iter", type=int, default=200, help="pulsatile: IPOPT iteration cap")
     ap.add_argument("--variant", choices=list(VARIANTS), default="default")
@@ -277,7 +335,7 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=float, default=1e9, help="stop repeating after this many s")
     ap.add_argument("--profile", action="store_true", help="one solve with IPOPT's timing statistics")
     ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
-    ap.add_argument("--cap", type=float, default=300.0, help="scipy: CPU-time cap, s")
+    ap.add_argument("--cap", type=float, default=300.0, help="scipy, pulsatile-time: CPU-time cap, s")
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
     ap.add_argument("--no-sequence", action="store_true", help="ocp: without the mesh sequence")
     ap.add_argument("--keep-cache", action="store_true",
@@ -289,7 +347,8 @@ def main(argv=None) -> int:
         # empty cache, so its first repeat pays any compile and later repeats load it
         os.environ["ANTIG_CACHE_DIR"] = tempfile.mkdtemp(prefix="antig-bench-cache-")
     run = {"ocp": run_ocp, "antig": run_antig, "opti": run_opti, "scipy": run_scipy, "resolve": run_resolve,
-           "sensitivity": run_sensitivity, "pulsatile": run_pulsatile}[a.method]
+           "sensitivity": run_sensitivity, "pulsatile": run_pulsatile,
+           "pulsatile-time": run_pulsatile_time}[a.method]
     out = run(a)
     out["peak_rss_mb"] = peak_rss_mb()
     out["compile_cache"] = "user" if a.keep_cache else "fresh"

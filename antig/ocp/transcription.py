@@ -1697,7 +1697,7 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
                         t0: float, t_end: float, elastic: bool = False,
                         elastic_effort_weight: float = 1e-4, g_as_decision: bool = False,
                         g_bounds: tuple[float, float] = (-3.0, 12.0),
-                        parallelization: str = "serial") -> Transcription:
+                        parallelization: str = "serial", clock: str = "auto") -> Transcription:
     """Build the parametric collocation NLP of a suit-schedule problem (module notes).
 
     Parameters
@@ -1725,21 +1725,30 @@ def build_transcription(dae: CirculationDAE, profile: GProfile, settings: OCPSet
         (lowest, highest) G of the G decisions, G; used only with ``g_as_decision``.
     parallelization : str
         ``Function.map`` mode over the collocation points, passed to :func:`collocate`.
+    clock : {"auto", "time"}
+        The independent variable. "auto": the cardiac phase for a pulsatile DAE (G not a
+        decision), time otherwise. "time": a fixed time grid for either fidelity; on the
+        pulsatile fidelity that is the path the phase clock replaced, kept as the
+        benchmark's baseline (it does not converge on the 30-s problem:
+        docs/optimisation.md, "Pulsatile problems").
 
     Returns
     -------
     Transcription
         With ``dae``, ``profile``, ``settings`` and ``groups`` set; one command per group
         (``"shared"``: one group of all bladders). For a pulsatile DAE (G not a decision)
-        a :class:`antig.ocp.phase.PhaseTranscription`: the cardiac phase is the clock.
+        and ``clock`` "auto", a :class:`antig.ocp.phase.PhaseTranscription`.
 
     Raises
     ------
     ValueError
         If the model has no suit bladders or no resting state, or from
-        :func:`circulation_stage` (an unknown signal, a DAE input with no role).
+        :func:`circulation_stage` (an unknown signal, a DAE input with no role); for a
+        ``clock`` other than "auto" or "time".
     """
-    if dae.fidelity == "pulsatile" and not g_as_decision:
+    if clock not in ("auto", "time"):
+        raise ValueError(f"clock {clock!r} is not 'auto' or 'time'")
+    if dae.fidelity == "pulsatile" and not g_as_decision and clock == "auto":
         # the beat is the clock (antig.ocp.phase: why)
         from .phase import build_phase_transcription
 
