@@ -140,6 +140,7 @@ def run_baselines(a, section):
                      "--budget", str(a.budget)], a.timeout)
         s = _summary(w)
         if s.get("total_median_s") and ref.get("total_median_s"):
+            s["antig_total_median_s"] = ref["total_median_s"]
             s["time_over_antig"] = s["total_median_s"] / ref["total_median_s"]
             s["solve_over_antig"] = s["solve_s_median"] / ref["solve_s_median"]
         out["opti"] = {"summary": s, "raw": w}
@@ -470,9 +471,10 @@ def run(a) -> dict:
 def merge(files) -> dict:
     """One solve section from the solve sections of several results files.
 
-    Later files win section by section, but for ``sizes`` (merged per size) and
-    ``fastpaths`` at the same number of intervals (merged per variant); a fitted exponent
-    is kept unless a later file fits one.
+    Later files win section by section, but for ``sizes`` (merged per size),
+    ``fastpaths`` at the same number of intervals (merged per variant) and ``baselines``
+    at the same number of intervals (merged per baseline); a fitted exponent is kept
+    unless a later file fits one.
     """
     import json
 
@@ -488,6 +490,11 @@ def merge(files) -> dict:
             elif (k == "fastpaths" and isinstance(section.get(k), dict)
                   and section[k].get("intervals") == v.get("intervals")):
                 section[k] = {**section[k], "variants": {**section[k]["variants"], **v["variants"]}}
+            elif (k == "baselines" and isinstance(section.get(k), dict)
+                  and section[k].get("intervals") == v.get("intervals")):
+                # per baseline (each one's ratio is to the antig run of its own run, which
+                # its summary records)
+                section[k] = {**section[k], **v}
             elif k.startswith("solve_exponent"):
                 if v is not None:  # a run of one size fits no exponent: keep the one fitted before
                     section[k] = v

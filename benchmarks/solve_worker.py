@@ -180,7 +180,8 @@ def run_resolve(a) -> dict:
     variants = [("arteries A +3 %", {pA: pv[pA] * 1.03}, None),
                 ("arteries B +3 %", {pB: pv[pB] * 1.03}, None),
                 ("arteries A, B -3 %", {pA: pv[pA] * 0.97, pB: pv[pB] * 0.97}, None),
-                ("profile peak -0.5 G", None, rapid_onset(peak - 0.5, hold_s=min(hold, 15.0)))]
+                ("profile peak -0.5 G", None, rapid_onset(peak - 0.5, hold_s=min(hold, 15.0))),
+                ("arteries A -3 %", {pA: pv[pA] * 0.97}, None)]
     reps = []
     for label, params, prof in variants[:max(1, a.repeats)]:
         t_c = time.perf_counter()

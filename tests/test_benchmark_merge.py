@@ -1,5 +1,6 @@
 """``python -m benchmarks solve --merge``: later files win section by section, except that
-``sizes`` merge per size, ``fastpaths`` at the same size merge per variant, and a fitted
+``sizes`` merge per size, ``fastpaths`` and ``baselines`` at the same size merge per
+variant and per baseline, and a fitted
 exponent survives a later run that fits none (one size). Two small results files, written
 by hand, whose merge is known; their sizes avoid the targets' 300 intervals."""
 
@@ -38,3 +39,16 @@ def test_fastpaths_at_another_size_replace_the_section(tmp_path):
            "fastpaths": {"intervals": 200, "variants": {"lbfgs": {"v": 2}}}}
     sec = merge([_write(tmp_path / "a.json", old), _write(tmp_path / "b.json", new)])
     assert sec["fastpaths"] == new["fastpaths"]
+
+
+def test_baselines_at_the_same_size_merge_per_baseline(tmp_path):
+    old = {"started": "a", "settings": {"only": ["baselines"]},
+           "baselines": {"intervals": 300, "antig": {"v": 1}, "opti": {"v": 2}}}
+    new = {"started": "b", "settings": {"only": ["baselines"]},
+           "baselines": {"intervals": 300, "antig": {"v": 3}, "scipy": {"v": 4}}}
+    other = {"started": "c", "settings": {"only": ["baselines"]},
+             "baselines": {"intervals": 100, "antig": {"v": 5}, "scipy": {"v": 6}}}
+    sec = merge([_write(tmp_path / "a.json", old), _write(tmp_path / "b.json", new)])
+    assert sec["baselines"] == {"intervals": 300, "antig": {"v": 3}, "opti": {"v": 2}, "scipy": {"v": 4}}
+    sec = merge([_write(tmp_path / "a.json", old), _write(tmp_path / "c.json", other)])
+    assert sec["baselines"] == other["baselines"]  # another size: the later file's section
