@@ -217,3 +217,86 @@ def test_auto_falls_back_to_structured_when_the_compiler_fails(setup, tmp_path, 
     tr2 = build_transcription(dae, op.problem.profile, op.settings, t0, t_end)
     with pytest.raises(subprocess.CalledProcessError):
         tr2.derivative_options("compiled")
+
+
+def _toy_point_functions():
+    """Tiny point functions with the names and signatures of point_functions' (fast to compile)."""
+    from antig.ocp.derivatives import PointFunctions
+
+    v, t, h, e, p, mu = (ca.SX.sym(n, k) for n, k in (("v", 3), ("t", 1), ("h", 1), ("e", 0), ("p", 1), ("mu", 2)))
+    r = ca.vertcat(ca.sin(v[0]) * p, v[1] * v[2] + t * h)
+    jac = ca.jacobian(r, v)
+    hess = ca.hessian(ca.dot(mu, r), v)[0]
+    return PointFunctions(ca.Function("point_r", [v, t, h, e, p], [r]),
+                          ca.Function("point_jac", [v, t, h, e, p], [ca.vertcat(*jac.nonzeros())]),
+                          ca.Function("point_hess", [v, mu, t, h, e, p], [ca.vertcat(*hess.nonzeros())]),
+                          jac.sparsity(), hess.sparsity(), 3, 2)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
+def test_background_compile_is_waited_for_not_repeated(tmp_path, monkeypatch):
+    """compile_in_background starts one job per library; compiled() waits for it and loads
+    the library (equal to the SX functions to rounding), leaving no build directory;
+    a cached library starts no job."""
+    from antig.ocp import derivatives
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    pf = _toy_point_functions()
+    job = derivatives.compile_in_background(pf)
+    assert job is not None and derivatives.compile_in_background(pf) is job  # in flight: the same job
+    cf = derivatives.compiled(pf)
+    args = [np.array([0.3, -1.2, 2.0]), 0.7, 0.1, np.zeros(0), 1.5]
+    for a, b in ((pf.r(*args), cf.r(*args)), (pf.jac(*args), cf.jac(*args)),
+                 (pf.hess(args[0], [0.4, -2.0], *args[1:]), cf.hess(args[0], [0.4, -2.0], *args[1:]))):
+        np.testing.assert_allclose(np.array(b), np.array(a), rtol=1e-14, atol=1e-14)
+    assert len(list(derivatives.cache_dir().glob("point_*.so"))) == 1
+    assert not list(derivatives.cache_dir().glob("build-*"))
+    assert derivatives.compile_in_background(pf) is None
+    assert not derivatives._JOBS
+
+
+@pytest.mark.skipif(shutil.which("false") is None, reason="no 'false' command to stand in for a broken compiler")
+def test_failed_or_abandoned_compile_leaves_nothing(tmp_path, monkeypatch):
+    """A compiler that fails raises from wait(); a job dropped before wait() kills gcc;
+    neither leaves a library or a build directory in the cache."""
+    import subprocess
+
+    from antig.ocp import derivatives
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    pf = _toy_point_functions()
+    monkeypatch.setenv("CC", "false")
+    with pytest.raises(subprocess.CalledProcessError):
+        derivatives.compiled(pf)
+    assert not derivatives._JOBS
+    monkeypatch.delenv("CC")
+    if derivatives.c_compiler() is not None:
+        job = derivatives.CompileJob(pf)
+        procs = [p for _, p in job._procs]
+        del job
+        assert all(p.poll() is not None for p in procs)
+    assert not list(derivatives.cache_dir().iterdir())
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
+def test_mesh_sequence_compiles_while_its_coarse_levels_solve(tmp_path, monkeypatch):
+    """A sequenced problem whose derivatives compile starts gcc in its constructor and
+    builds its IPOPT Function only when its own level is solved: the coarse level (below
+    the compile threshold) solves on CasADi's virtual machine meanwhile. The fine level
+    then runs compiled, and the deferred build counts in build_time_s. (That compiled and
+    structured derivatives reach the same optimum: test_modes_reach_the_same_optimum and
+    the comparisons above.)"""
+    from antig.ocp import derivatives, transcription
+    from antig.ocp.solve import ProtectionOCP
+
+    monkeypatch.setenv("ANTIG_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(transcription, "COMPILE_FROM_INTERVALS", 80)
+    op = load_optimization_problem("ror-7g", 80)
+    ocp = ProtectionOCP(op)
+    assert ocp.sequenced and ocp._deferred_build and not ocp._solvers
+    assert len(derivatives._JOBS) == 1  # gcc is running
+    built = ocp.build_s
+    r = ocp.solve()
+    assert r.status == "optimal" and r.solver["derivatives"] == "compiled"
+    assert r.solver["build_time_s"] > built and not derivatives._JOBS
+    assert len(list(derivatives.cache_dir().glob("point_*.so"))) == 1

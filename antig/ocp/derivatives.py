@@ -35,6 +35,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,10 +44,12 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["PointFunctions", "point_functions", "StructuredDerivatives", "compiled", "is_compiled", "c_compiler",
-           "cache_dir", "COMPILE_FLAGS"]
+           "cache_dir", "COMPILE_FLAGS", "CompileJob", "compile_in_background"]
 
 #: gcc flags of "compiled" derivatives: -O1 compiles the reference model's 2.2 MB of
-#: generated C in ~12 s; the library is cached, so the flags are part of the cache key
+#: generated C in ~12 s on one core (-O0 in 6.6 s, but its Hessian runs 2.8x slower: 112
+#: against 40 ms per 900 points); the library is cached, so the flags are part of the
+#: cache key
 COMPILE_FLAGS = ("-O1",)
 
 
@@ -403,12 +406,156 @@ def is_compiled(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS) -> b
     return _library(pf, flags)[1].exists()
 
 
+class CompileJob:
+    """The compile of one set of point functions, running in gcc child processes.
+
+    The residual, the Jacobian and the Hessian are generated as three C files and
+    compiled at the same time (the Hessian is 1.6 of the 2.2 MB and ~60 % of the compile
+    time of the reference model: on two cores the wall time is about the Hessian's), then
+    linked into one library that is moved into the cache atomically. Start it with
+    :func:`compile_in_background`; :meth:`wait` finishes it.
+
+    Parameters
+    ----------
+    pf : PointFunctions
+        SX point functions (from :func:`point_functions`).
+    flags : tuple of str
+        Compiler flags (part of the cache key).
+    verbose : bool
+        Print the compiler commands.
+
+    Raises
+    ------
+    RuntimeError
+        If no C compiler is found (:func:`c_compiler`).
+    """
+
+    def __init__(self, pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS, verbose: bool = False,
+                 _so: Path | None = None):
+        cc = c_compiler()
+        if cc is None:
+            raise RuntimeError("no C compiler (gcc/cc) found for compiled derivatives")
+        self.cc, self.flags, self.verbose = cc, tuple(flags), verbose
+        self.so = _so or _library(pf, flags)[1]
+        self.so.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = Path(tempfile.mkdtemp(dir=self.so.parent, prefix="build-"))
+        self._procs, self.objects = [], []
+        for fn in (pf.hess, pf.jac, pf.r):  # the longest first
+            gen = ca.CodeGenerator(f"antig_{fn.name()}", {"with_header": False})
+            gen.add(fn)
+            c_file = self._tmp / f"{fn.name()}.c"
+            c_file.write_text(gen.dump())
+            obj = c_file.with_suffix(".o")
+            cmd = [cc, *flags, "-fPIC", "-c", str(c_file), "-o", str(obj)]
+            if verbose:
+                print("  compiling point derivatives:", " ".join(cmd), flush=True)
+            # niced: while a solve runs beside it (a mesh sequence's coarse levels), the
+            # solve keeps its core and gcc takes what is left
+            self._procs.append((cmd, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                      preexec_fn=_lower_priority if hasattr(os, "nice") else None)))
+            self.objects.append(obj)
+        # a job that is never waited for (the process exits, or it is dropped) leaves
+        # neither gcc running nor its build directory in the cache
+        self._finalizer = weakref.finalize(self, _abandon, [p for _, p in self._procs], str(self._tmp))
+
+    def done(self) -> bool:
+        """Whether every compiler process has exited.
+
+        Returns
+        -------
+        bool
+            True when :meth:`wait` would not block on the compilers.
+        """
+        return all(p.poll() is not None for _, p in self._procs)
+
+    def wait(self) -> Path:
+        """Wait for the compilers, link the library and put it in the cache.
+
+        Returns
+        -------
+        pathlib.Path
+            The cached library.
+
+        Raises
+        ------
+        subprocess.CalledProcessError
+            If a compiler or the linker fails (the build directory is removed).
+        """
+        try:
+            if not self.so.exists():
+                for cmd, p in self._procs:
+                    out, err = p.communicate()
+                    if p.returncode:
+                        raise subprocess.CalledProcessError(p.returncode, cmd, out, err)
+                lib = self._tmp / "point.so"
+                subprocess.run([self.cc, *self.flags, "-shared", *map(str, self.objects), "-o", str(lib), "-lm"],
+                               check=True, capture_output=True)
+                os.replace(lib, self.so)  # atomic: a crash leaves no half library in the cache
+        finally:
+            self._finalizer()
+        return self.so
+
+
+def _lower_priority() -> None:
+    os.nice(10)
+
+
+def _abandon(procs, tmp: str) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: compiles in flight, by library path (:func:`compile_in_background`)
+_JOBS: dict[Path, CompileJob] = {}
+
+
+def compile_in_background(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS,
+                          verbose: bool = False) -> CompileJob | None:
+    """Start compiling ``pf`` unless its library is cached or already being compiled.
+
+    :func:`compiled` then waits for this job instead of compiling again, so a caller can
+    do other work (a mesh sequence's coarse levels) while gcc runs.
+
+    Parameters
+    ----------
+    pf : PointFunctions
+        SX point functions (from :func:`point_functions`).
+    flags : tuple of str
+        Compiler flags (part of the cache key).
+    verbose : bool
+        Print the compiler commands.
+
+    Returns
+    -------
+    CompileJob or None
+        The job in flight; None when the library is already in the cache.
+
+    Raises
+    ------
+    RuntimeError
+        If no C compiler is found (:func:`c_compiler`).
+    """
+    return _start(pf, flags, verbose, _library(pf, flags)[1])
+
+
+def _start(pf, flags, verbose, so: Path) -> CompileJob | None:
+    if so.exists():
+        return None
+    if so not in _JOBS:
+        _JOBS[so] = CompileJob(pf, flags, verbose, _so=so)
+    return _JOBS[so]
+
+
 def compiled(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS, verbose: bool = False) -> PointFunctions:
     """The point functions compiled to C (gcc), loaded from the disk cache when present.
 
     The cache key is the SHA-256 of the generated C source and the compiler flags, so any
     change of the model structure, the settings that enter the point functions or CasADi's
     code generator compiles anew; a parameter VALUE change does not (parameters are inputs).
+    A compile started by :func:`compile_in_background` is waited for, not repeated.
 
     Parameters
     ----------
@@ -432,22 +579,13 @@ def compiled(pf: PointFunctions, flags: tuple[str, ...] = COMPILE_FLAGS, verbose
     subprocess.CalledProcessError
         If the compiler fails.
     """
-    cc = c_compiler()
-    if cc is None:
-        raise RuntimeError("no C compiler (gcc/cc) found for compiled derivatives")
-    src, so = _library(pf, flags)
-    d = so.parent
-    if not so.exists():
-        d.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=d) as tmp:
-            c_file = Path(tmp) / "point.c"
-            c_file.write_text(src)
-            out = Path(tmp) / "point.so"
-            cmd = [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"]
-            if verbose:
-                print("  compiling point derivatives:", " ".join(cmd), flush=True)
-            subprocess.run(cmd, check=True, capture_output=True)
-            os.replace(out, so)  # atomic: a crash leaves no half library in the cache
+    so = _library(pf, flags)[1]
+    job = _start(pf, flags, verbose, so)
+    if job is not None:
+        try:
+            job.wait()
+        finally:
+            _JOBS.pop(so, None)
     lib = str(so)
     return PointFunctions(ca.external("point_r", lib), ca.external("point_jac", lib), ca.external("point_hess", lib),
                           pf.jac_sparsity, pf.hess_sparsity, pf.nv, pf.nr)

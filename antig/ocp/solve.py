@@ -676,9 +676,17 @@ class ProtectionOCP:
         self.linear_solver = linear_solver()
         self._solvers: dict = {}
         self._elastic = None
-        self.solver_function(warm=False)
         self.sequenced = (st.mesh_sequence and self.dae.fidelity == "beat-averaged"
                           and st.intervals >= 2 * MESH_SEQUENCE_MIN_INTERVALS)
+        if self.sequenced and self.transcription.start_compile(st.derivatives, verbose):
+            # a cold solve starts on the coarse levels (below COMPILE_FROM_INTERVALS they
+            # run on CasADi's virtual machine): gcc compiles this level's point derivatives
+            # on the other core meanwhile, and the IPOPT Function is built when this level
+            # is first solved (solver_function adds that time to build_s)
+            self._deferred_build = True
+        else:
+            self._deferred_build = False
+            self.solver_function(warm=False)
         # (the problem-file loader refuses both; settings made in Python with both get the
         # mesh sequence, whose coarsest level is then continued)
         self.continued = (bool(st.smoothness_continuation) and self.dae.fidelity == "beat-averaged"
@@ -747,8 +755,13 @@ class ProtectionOCP:
         key = (warm, self.linear_solver, max_iter)
         if key not in self._solvers:
             opts = None if max_iter is None else {"ipopt.max_iter": int(max_iter)}
+            tb = time.perf_counter()
             self._solvers[key] = make_solver(self.transcription, self.verbose, warm_start=warm,
                                              linear=self.linear_solver, progress=self._progress(), options=opts)
+            if getattr(self, "_deferred_build", False):
+                # the first IPOPT Function of a deferred build (the compile wait and nlpsol)
+                self._deferred_build = False
+                self.build_s += time.perf_counter() - tb
         return self._solvers[key]
 
     def _progress(self):

@@ -90,7 +90,8 @@ from ..model.dae import CirculationDAE
 from ..model.steady import SteadyStateError, rest_state
 from ..profiles import GProfile
 from ..simulate import input_expressions
-from .derivatives import StructuredDerivatives, _to_casadi, c_compiler, compiled, is_compiled, point_functions
+from .derivatives import (StructuredDerivatives, _to_casadi, c_compiler, compile_in_background, compiled,
+                          is_compiled, point_functions)
 
 __all__ = ["OCPSettings", "StageModel", "Transcription", "build_transcription", "collocate",
            "circulation_stage", "effort_of", "make_solver", "U_SCALE_KPA", "CONSTRAINT_SCALE_MMHG",
@@ -611,6 +612,38 @@ class Transcription:
             self.info["auto_derivatives"] = ("compiled" if c_compiler() is not None and (
                 self.N >= COMPILE_FROM_INTERVALS or is_compiled(st.pf)) else "structured")
         return self.info["auto_derivatives"]
+
+    def start_compile(self, mode: str = "auto", verbose: bool = False) -> bool:
+        """Start compiling the point derivatives in the background, if ``mode`` compiles.
+
+        :meth:`derivative_options` then waits for that compile instead of running its
+        own: a caller does other work (the mesh sequence's coarse levels, which run on
+        CasADi's virtual machine) while gcc runs.
+
+        Parameters
+        ----------
+        mode : {"auto", "structured", "compiled", "automatic"}
+            As in :meth:`derivative_options`.
+        verbose : bool
+            Print the compiler commands.
+
+        Returns
+        -------
+        bool
+            True when a compile is running (none when the mode does not compile, or the
+            library is cached).
+
+        Raises
+        ------
+        ValueError
+            For a mode not in ``DERIVATIVE_MODES``.
+        """
+        if self.resolved_derivatives(mode) != "compiled":
+            return False
+        try:
+            return compile_in_background(self.info["structured"].pf, verbose=verbose) is not None
+        except (RuntimeError, OSError):
+            return False  # derivative_options reports it (or, for "auto", falls back)
 
     def derivative_options(self, mode: str = "auto", verbose: bool = False) -> dict:
         """nlpsol options that give IPOPT the NLP's exact derivatives.
