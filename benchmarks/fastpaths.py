@@ -18,7 +18,8 @@ from typing import Any
 
 __all__ = ["VARIANTS"]
 
-#: name -> what changes (keys: description, solver_options, parallelization, derivatives, guess, heap)
+#: name -> what changes (keys: description, solver_options, parallelization, derivatives, guess, heap,
+#: hessian)
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {"description": "antig solve: auto derivatives (structured; compiled from 200 intervals), "
                                "map serial, exact Hessian, mu adaptive, perturb_always_cd, no MUMPS "
@@ -51,6 +52,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
                                     "32 MB mmapped and zero-filled afresh at every factorisation) instead of "
                                     "antig.ocp.heap.solver_heap",
                      "heap": "default"},
+    "objective-hessian": {"description": "the objective's (constant) Hessian only, without the constraints' "
+                                         "curvature (Gauss-Newton-like: no inertia corrections, linear "
+                                         "convergence), ipopt.hessian_constant",
+                          "hessian": "objective", "solver_options": {"ipopt.hessian_constant": "yes"}},
     "guess-rest": {"description": "initial guess: 1-G resting state everywhere, commands 0",
                    "guess": "rest"},
     "guess-none": {"description": "initial guess: simulation without suit, commands 0",

@@ -86,6 +86,8 @@ def run_antig(a) -> dict:
         t1 = time.perf_counter()
         tr = build_transcription(dae, prob.profile, st, t0, t_end, parallelization=var.get("parallelization", "serial"))
         t2 = time.perf_counter()
+        if var.get("hessian") == "objective":
+            opts = {**opts, "hess_lag": objective_hessian(tr, var.get("derivatives", "auto"))}
         S = make_solver(tr, options=opts, derivatives=var.get("derivatives", "auto"))
         t3 = time.perf_counter()
         c3 = time.process_time()
@@ -120,6 +122,16 @@ def run_antig(a) -> dict:
             break
     out["repeats"] = reps
     return out
+
+
+def objective_hessian(tr, mode: str) -> ca.Function:
+    """A ``hess_lag`` with the objective's constant Hessian only (the structured
+    derivatives' pattern; the constraints' curvature left out)."""
+    d = tr.derivative_options(mode)
+    sd = tr.info["structured"]._sd
+    x, p, lam_f, lam_g = d["hess_lag"].mx_in()
+    return ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.MX(sd.hess_sparsity, lam_f * sd.hf_nz)],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
 
 def run_ocp(a) -> dict:
