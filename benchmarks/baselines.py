@@ -36,8 +36,10 @@ def _fixed_inputs(dae, prob, st):
     return ca.Function("u_fixed", [dae.t], [input_expressions(dae, prob.profile, "none", st.pressure_breathing)])
 
 
-def opti_solve(dae, prob, st, t0, t_end, N, x_of_t, z_of_t, u_of_t) -> dict:
-    """Solve the problem with a naive ``Opti`` collocation; returns times and the schedule."""
+def opti_solve(dae, prob, st, t0, t_end, N, x_of_t, z_of_t, u_of_t, cpu_cap_s: float | None = None) -> dict:
+    """Solve the problem with a naive ``Opti`` collocation; returns times and the schedule.
+
+    ``cpu_cap_s``: IPOPT's ``max_cpu_time`` (none by default)."""
     if st.bladders != "shared":
         raise ValueError("the Opti baseline is written for one shared schedule")
     tb = time.perf_counter()
@@ -101,8 +103,10 @@ def opti_solve(dae, prob, st, t0, t_end, N, x_of_t, z_of_t, u_of_t) -> dict:
     du = (U[1:] - U[:-1]) * 10.0
     J_ref = st.max_kPa**2 * (t_end - t0)
     opti.minimize((effort + st.smoothness * ca.sumsqr(du) / h) / J_ref)
-    opti.solver("ipopt", {"print_time": False}, {"tol": st.tol, "max_iter": int(st.max_iter), "print_level": 0,
-                                                "sb": "yes"})
+    ipopt_opts = {"tol": st.tol, "max_iter": int(st.max_iter), "print_level": 0, "sb": "yes"}
+    if cpu_cap_s:
+        ipopt_opts["max_cpu_time"] = float(cpu_cap_s)
+    opti.solver("ipopt", {"print_time": False}, ipopt_opts)
     ts = time.perf_counter()
     cs = time.process_time()
     try:

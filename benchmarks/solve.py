@@ -137,15 +137,25 @@ def run_baselines(a, section):
     if "opti" in a.baselines:
         log(f"[solve] baselines: CasADi Opti, {N} intervals ...")
         w = _worker(["--problem", PROBLEM, "--intervals", str(N), "--method", "opti", "--repeats", str(a.repeats),
-                     "--budget", str(a.budget)], a.timeout)
+                     "--budget", str(a.budget), "--opti-cap", str(a.opti_cap)], a.timeout + a.opti_cap)
         s = _summary(w)
+        s["cap_cpu_s"] = a.opti_cap
+        if ref.get("resim_effort_kPa2_s") is not None and s.get("resim_effort_kPa2_s") is not None:
+            # the same collocation NLP: its optimum is antig's up to IPOPT's tolerance, so
+            # the margin may be 0.01 mmHg below antig's and the effort 0.1 % above
+            s["reached"] = (s.get("return_status") == "Solve_Succeeded"
+                            and s["resim_effort_kPa2_s"] <= ref["resim_effort_kPa2_s"] * 1.001
+                            and s["resim_min_margin_mmHg"] >= ref["resim_min_margin_mmHg"] - 0.01)
         if s.get("total_median_s") and ref.get("total_median_s"):
             s["antig_total_median_s"] = ref["total_median_s"]
             s["time_over_antig"] = s["total_median_s"] / ref["total_median_s"]
+            if s.get("reached") is False:
+                s["ratio_lower_bound"] = s.pop("time_over_antig")  # stopped at its cap: at least this
             s["solve_over_antig"] = s["solve_s_median"] / ref["solve_s_median"]
         out["opti"] = {"summary": s, "raw": w}
         log(f"[solve]   opti: build {fmt_s(s.get('build_s_median'))}, solve {fmt_s(s.get('solve_s_median'))}, "
-            f"{s.get('iterations_median')} it, x{s.get('time_over_antig', float('nan')):.3g} antig")
+            f"{s.get('iterations_median')} it, reached antig's solution: {s.get('reached')}, "
+            f"x{s.get('time_over_antig', s.get('ratio_lower_bound', float('nan'))):.3g} antig")
     if "scipy" in a.baselines:
         import json
         target = None
@@ -346,7 +356,9 @@ def table(section) -> str:
             s = b["opti"]["summary"]
             lines.append(f"Opti baseline ({b['intervals']} intervals): build {fmt_s(s.get('build_s_median'))}, solve "
                          f"{fmt_s(s.get('solve_s_median'))}, {s.get('iterations_median')} it, "
-                         f"{s.get('return_status')}; time / antig = {s.get('time_over_antig', float('nan')):.3g}")
+                         f"{s.get('return_status')}; reached antig's solution: {s.get('reached')}; time / antig = "
+                         + (f"{s['time_over_antig']:.3g}" if "time_over_antig" in s else
+                            f">= {s.get('ratio_lower_bound', float('nan')):.3g}"))
         if "scipy" in b:
             s = b["scipy"]["summary"]
             lines.append(f"scipy SLSQP baseline ({s.get('controls')} controls, cap {s.get('cap_cpu_s')} s CPU, "
@@ -417,6 +429,8 @@ def parse_args(argv=None):
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"sections: {','.join(SECTIONS)}")
     ap.add_argument("--controls", type=int, default=25, help="scipy baseline: piecewise-constant controls")
     ap.add_argument("--scipy-cap", type=float, default=None, help="scipy baseline CPU-time cap, s (300)")
+    ap.add_argument("--opti-cap", type=float, default=3600.0,
+                    help="Opti baseline: IPOPT's CPU-time cap, s (3600; 60 with --quick)")
     ap.add_argument("--budget", type=float, default=None,
                     help="per case: stop repeating after this many s (default 600; the runs done are recorded)")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per case: kill the child after this many s")
@@ -449,6 +463,7 @@ def parse_args(argv=None):
     a.budget = a.budget or (60.0 if a.quick else 600.0)
     if a.quick:
         a.pulsatile_cap = min(a.pulsatile_cap, 10.0)
+        a.opti_cap = min(a.opti_cap, 60.0)
     a.output = a.output or RESULTS_DIR / ("latest-quick.json" if a.quick else "latest.json")
     return a
 

@@ -229,7 +229,7 @@ def run_opti(a) -> dict:
     xg, zg, ug = _guess_trajectories(dae, prob, "standard")
     reps, started, out = [], time.perf_counter(), {"method": "opti", "intervals": a.intervals}
     for k in range(a.repeats):
-        r = opti_solve(dae, prob, st, t0, t_end, a.intervals, xg, zg, ug)
+        r = opti_solve(dae, prob, st, t0, t_end, a.intervals, xg, zg, ug, cpu_cap_s=a.opti_cap or None)
         if k == 0:
             eff, m = resim_margin(dae, prob, st, r.pop("t_knots"), r.pop("commands_kPa"))
             out.update(resim_effort_kPa2_s=eff, resim_min_margin_mmHg=m, n_variables=r["n_variables"],
@@ -349,6 +349,7 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", action="store_true", help="one solve with IPOPT's timing statistics")
     ap.add_argument("--controls", type=int, default=25, help="scipy: piecewise-constant controls")
     ap.add_argument("--cap", type=float, default=300.0, help="scipy, pulsatile-time: CPU-time cap, s")
+    ap.add_argument("--opti-cap", type=float, default=0.0, help="opti: IPOPT's CPU-time cap, s (0: none)")
     ap.add_argument("--target", default=None, help="scipy: JSON {effort_kPa2_s, min_margin_mmHg} to reach")
     ap.add_argument("--no-sequence", action="store_true", help="ocp: without the mesh sequence")
     ap.add_argument("--keep-cache", action="store_true",
