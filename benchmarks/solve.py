@@ -228,7 +228,7 @@ def run_sensitivity(a, section):
         return
     log(f"[solve] sensitivity: dJ*/dA, dJ*/dB (arteries), {a.fast_size} intervals ...")
     w = _worker(["--problem", PROBLEM, "--intervals", str(a.fast_size), "--method", "sensitivity",
-                 "--repeats", str(min(a.repeats, 3)), "--budget", str(a.budget)], a.timeout)
+                 "--repeats", str(a.repeats), "--budget", str(a.budget)], a.timeout)
     reps = w.get("repeats", [])
     e = {"status": w.get("status", "ok"), "raw": w}
     for key in ("solve_s", "kkt_s", "kkt_build_s", "ratio_kkt_to_solve", "ratio_kkt_without_build_to_solve"):
