@@ -458,16 +458,6 @@ class CompileJob:
         # neither gcc running nor its build directory in the cache
         self._finalizer = weakref.finalize(self, _abandon, [p for _, p in self._procs], str(self._tmp))
 
-    def done(self) -> bool:
-        """Whether every compiler process has exited.
-
-        Returns
-        -------
-        bool
-            True when :meth:`wait` would not block on the compilers.
-        """
-        return all(p.poll() is not None for _, p in self._procs)
-
     def wait(self) -> Path:
         """Wait for the compilers, link the library and put it in the cache.
 
