@@ -27,6 +27,7 @@ from . import units
 from .atomic import replacing, write_text
 from .model import suit as suit_laws
 from .model.dae import CirculationDAE
+from .model.variants import variant_dae
 from .profiles import GProfile
 
 #: pulsatile runs first beat this long (s) at 1 G, without suit, from the mid-diastolic
@@ -668,6 +669,7 @@ def simulate(
     warmup_s: float | None = None,
     lbnp: GProfile | None = None,
     neck: GProfile | None = None,
+    params: dict[str, float] | None = None,
 ) -> SimulationResult:
     """Simulate ``dae`` through the G profile from its resting state.
 
@@ -690,9 +692,11 @@ def simulate(
         Integrator tolerances, relative and absolute (states in model units: volumes in
         mL, flows in mL/s, pressures in mmHg).
     x0 : numpy.ndarray, optional
-        Initial state (default: the resting state).
+        Initial state (default: the resting state at the parameter values).
     p : numpy.ndarray, optional
-        Parameter values (default: the nominal ones).
+        The whole parameter vector (default: the nominal one). Without ``x0``, the
+        entries that differ from ``dae.p_values`` are a parameter change, as ``params``
+        (a set point or reference among them is held at its value).
     warmup_s : float, optional
         Pulsatile runs first beat this long at 1 G to reach their periodic state
         (default :data:`PULSATILE_WARMUP_S`); ignored for the beat-averaged fidelity.
@@ -703,6 +707,11 @@ def simulate(
         Neck-chamber pressure over time, mmHg gauge (suction < 0, the input ``neck``;
         the model's ``[reflex]`` transmission fractions say how much reaches the carotid
         sinus); default none.
+    params : dict of str to float, optional
+        New model parameter values by name of ``dae.p_names`` (model units): a different
+        pilot, whose resting state, baroreflex set point and resting references are
+        recomputed (:func:`antig.model.variants.variant_dae`, the one meaning of a
+        parameter change). Not with ``p``.
 
     Returns
     -------
@@ -722,6 +731,16 @@ def simulate(
         raise ValueError(f"t_end ({t_end} s) must be after the profile start ({t0} s)")
     if not dt > 0:
         raise ValueError(f"dt must be positive, got {dt}")
+    if params is not None and p is not None:
+        raise ValueError("give params (by name) or p (the whole vector), not both")
+    if p is not None and x0 is None:
+        p = np.asarray(p, dtype=float)
+        if p.shape != dae.p_values.shape:
+            raise ValueError(f"p has shape {p.shape}; the DAE has {dae.p_values.size} parameters ({', '.join(dae.p_names)})")
+        params = {n: float(v) for n, v, v0 in zip(dae.p_names, p, dae.p_values) if v != v0}
+        p = None
+    if params:
+        dae = variant_dae(dae, params)
     p_val = dae.p_values if p is None else np.asarray(p, dtype=float)
     x_start = dae.x_rest if x0 is None else np.asarray(x0, dtype=float)
     z_start = dae.z_rest

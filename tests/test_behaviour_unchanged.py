@@ -131,6 +131,23 @@ def nlp_quantities(tr, x, p, lam_g) -> dict:
     return out
 
 
+#: parameters the current NLP has and the reference's does not: the resting references,
+#: made parameters of the graph (issue 24: a parameter change recomputes them without a
+#: rebuild); the reference's NLP held them as constants of the same values
+NEW_PARAMETER_SUFFIXES = (".myogenic_ref", ".rest_perfusion", "cardiopulmonary_ref", "pulse_ref")
+
+
+def _p_by_name(reference, current, vector):
+    """A vector of the reference's layout (``p_names``) in the current NLP's layout: by
+    name, the current defaults for the new parameters."""
+    ref_names = [str(s) for s in reference["p_names"]]
+    out = np.array(current.p_default, dtype=float)
+    pos = {n: k for k, n in enumerate(current.p_names)}
+    for k, n in enumerate(ref_names):
+        out[pos[n]] = vector[k]
+    return out
+
+
 def _assert_close(name, new, ref, rtol=RTOL):
     new, ref = np.atleast_1d(np.asarray(new, dtype=float)), np.atleast_1d(np.asarray(ref, dtype=float))
     assert new.shape == ref.shape, f"{name}: shape {new.shape} != reference {ref.shape}"
@@ -165,18 +182,22 @@ def test_dimensions_names_and_bounds_unchanged(reference, current):
     tr = current
     assert tr.N == INTERVALS
     assert tr.n_w == reference["x"].size and tr.n_g == reference["lam_g"].size
-    assert list(tr.p_names) == [str(s) for s in reference["p_names"]]
+    ref_names = [str(s) for s in reference["p_names"]]
+    new_names = [n for n in tr.p_names if n not in set(ref_names)]
+    assert [n for n in tr.p_names if n in set(ref_names)] == ref_names  # same order
+    assert new_names and all(n.endswith(NEW_PARAMETER_SUFFIXES) for n in new_names), new_names
     # the bounds are data (no arithmetic on stored values): they must be equal, infinities included
     for key in ("lbx", "ubx", "lbg", "ubg"):
         np.testing.assert_array_equal(getattr(tr, key), reference[key], err_msg=key)
     # the default parameter vector: nominal model numbers, the 1-G resting state (a Newton
     # solve, deterministic), the G and mask-pressure samples of the profile
-    _assert_close("p_default", tr.p_default, reference["p_default"])
+    keep = [list(tr.p_names).index(n) for n in ref_names]
+    _assert_close("p_default", np.asarray(tr.p_default)[keep], reference["p_default"])
     np.testing.assert_array_equal(tr.t_grid, reference["t_grid"])
 
 
 def test_nlp_values_and_derivatives_at_the_recorded_optimum(reference, current):
-    new = nlp_quantities(current, reference["x"], reference["p"], reference["lam_g"])
+    new = nlp_quantities(current, reference["x"], _p_by_name(reference, current, reference["p"]), reference["lam_g"])
     for name in ("jac_g", "hess_lag"):
         for part in ("shape", "colind", "row"):
             np.testing.assert_array_equal(new[f"{name}_{part}"], reference[f"{name}_{part}"],
@@ -204,7 +225,7 @@ def test_structured_derivatives_agree_with_the_reference(reference, current):
     uses below 200 intervals) at the reference point equal the reference's automatic
     derivatives to STRUCTURED_RTOL: the restructuring can change how they are assembled
     without touching ``tr.nlp``."""
-    x, p, lam = reference["x"], reference["p"], reference["lam_g"]
+    x, p, lam = reference["x"], _p_by_name(reference, current, reference["p"]), reference["lam_g"]
     opts = current.derivative_options("structured")
     f, grad_f = opts["grad_f"](x, p)
     g, J = opts["jac_g"](x, p)
@@ -228,7 +249,7 @@ def test_structured_derivatives_agree_with_the_reference(reference, current):
 def test_reference_detects_a_changed_model(reference, current):
     """The check above is not vacuous: a 1e-6 relative change of one wall constant
     (``walls.arteries.A``, one entry of p) moves the NLP's values far beyond RTOL."""
-    p = np.array(reference["p"], dtype=float)
+    p = _p_by_name(reference, current, reference["p"])
     i = list(current.p_names).index("walls.arteries.A")
     p[i] *= 1.0 + 1e-6
     new = nlp_quantities(current, reference["x"], p, reference["lam_g"])

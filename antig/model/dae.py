@@ -110,6 +110,11 @@ class CirculationDAE:
     x_rest, z_rest : numpy.ndarray or None
         The resting state (1 G, seated, no suit), set by :func:`build_dae`; for the
         pulsatile fidelity it starts in mid-diastole and ``z_rest`` is empty.
+    rest_model : CirculationDAE or None
+        The beat-averaged model without its resting references (each myogenic,
+        head-autoregulation and reserve state relaxes to 1), with its resting state: the
+        equations whose resting state gives the references. Set by :func:`build_dae`;
+        :func:`antig.model.variants.variant_dae` solves it at new parameter values.
     """
 
     spec: ModelSpec
@@ -136,6 +141,7 @@ class CirculationDAE:
     parameter_catalogue: dict[str, float] = field(default_factory=dict)
     x_rest: np.ndarray | None = None
     z_rest: np.ndarray | None = None
+    rest_model: "CirculationDAE | None" = field(default=None, repr=False, compare=False)
 
     # -- convenience -------------------------------------------------------------
     def index(self, kind: str, name: str) -> int:
@@ -474,6 +480,9 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     and :func:`assembled_dae`): the resting state is found first without local
     autoregulation, which gives its reference pressures (the resting transmural
     pressures, so the resting state is the same with it switched on), then with them.
+    The references are parameters of the DAE (:func:`reference_parameter_name`, after the
+    others), so that a new parameter value recomputes them without a rebuild
+    (:func:`antig.model.variants.variant_dae`: what a parameter change means).
 
     Parameters
     ----------
@@ -493,7 +502,8 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     -------
     CirculationDAE
         With ``reflex.p_set`` set to the resting (1 G, seated, no suit) baroreceptor
-        pressure of the beat-averaged model.
+        pressure of the beat-averaged model, the resting references as parameters and
+        ``rest_model`` set.
 
     Raises
     ------
@@ -514,13 +524,19 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
             f"unknown free parameter(s) {', '.join(unknown)}; valid names: {', '.join(sorted(valid))}"
         )
     base0 = assembled_dae(spec, "beat-averaged", free, myogenic_ref=None)
-    x_a, z_a, _ = rest_state(base0, guess=rest_guess)
-    refs = _rest_references(spec, base0, x_a, z_a)
-    base = assembled_dae(spec, "beat-averaged", free, myogenic_ref=refs)
-    dae = base if fidelity == "beat-averaged" else assembled_dae(spec, fidelity, free, myogenic_ref=refs)
+    x_a, z_a, p_set_a = rest_state(base0, guess=rest_guess)
+    rest_model = base0.with_parameters(**{"reflex.p_set": p_set_a})
+    rest_model.x_rest, rest_model.z_rest = x_a, z_a
+    refs = _rest_references(spec, rest_model, x_a, z_a)
+    # the references are parameters of the graph: a new pilot (antig.model.variants)
+    # recomputes them without a rebuild
+    base = assembled_dae(spec, "beat-averaged", free, myogenic_ref=refs, ref_parameters=True)
+    dae = base if fidelity == "beat-averaged" else assembled_dae(spec, fidelity, free, myogenic_ref=refs,
+                                                                 ref_parameters=True)
     x0, z0, p_set = rest_state(base, guess=rest_guess)
     i_set = dae.index("p", "reflex.p_set")
     dae.p_values[i_set] = p_set
+    dae.rest_model = rest_model
     if fidelity == "beat-averaged":
         dae.x_rest, dae.z_rest = x0, z0
     else:

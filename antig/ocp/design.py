@@ -147,7 +147,7 @@ class ProtectionOCP:
     Notes
     -----
     ``solve(params=..., profile=...)`` changes only the NLP parameter vector (model
-    parameters, the resting initial state recomputed for them, the G and pressure-breathing
+    parameters, the resting initial state and references recomputed for them, the G and pressure-breathing
     samples), so no rebuild; a different horizon, grid, bladder grouping, objective kind
     or smoothness needs a new ``ProtectionOCP``. The threshold, back-off and active set of
     the path constraint live in the constraint bounds. A cold solve goes through the
@@ -463,7 +463,8 @@ class ProtectionOCP:
         ----------
         params : dict, optional
             ``dae.p_names`` -> value (e.g. ``{"walls.arteries.A": 0.85}``); the resting
-            initial state and ``reflex.p_set`` follow.
+            initial state, ``reflex.p_set`` and the resting references follow
+            (:func:`antig.model.variants.variant_dae`).
         profile : GProfile, optional
             A new G(t) on the same horizon (default the problem's).
         warm_start : OptimizationResult or dict, optional

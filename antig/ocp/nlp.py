@@ -559,9 +559,9 @@ class Transcription:
         """Numeric P for new model parameter values and/or a new profile (same horizon).
 
         ``params`` maps ``dae.p_names`` to values; when any is given the resting state (the
-        initial state) and ``reflex.p_set`` are recomputed with
-        :func:`antig.model.steady.rest_state` for the new values (unless ``reflex.p_set``
-        itself is given). The myogenic reference pressures stay the nominal model's.
+        initial state), ``reflex.p_set`` and the resting references are recomputed for the
+        new values (:func:`antig.model.variants.variant_dae`, the one meaning of a
+        parameter change; a set point or reference given is held).
 
         Parameters
         ----------

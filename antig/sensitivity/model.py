@@ -11,7 +11,7 @@ respect to theta by the implicit function theorem on the resting-state equations
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -19,7 +19,8 @@ import numpy as np
 from ..model import dae as dae_mod
 from ..model.dae import CirculationDAE
 from ..model.spec import ModelSpec
-from ..model.steady import rest_residuals, rest_state
+from ..model.steady import rest_residuals
+from ..model.variants import variant_dae
 from .params import parameter_unit, resolve_parameters
 
 __all__ = ["ParametricModel", "parametric_model"]
@@ -59,11 +60,10 @@ class ParametricModel:
     dp_dtheta: np.ndarray
     dx0_dtheta: np.ndarray
     dz0_dtheta: np.ndarray
-    _base: CirculationDAE = None
-    _refs: dict = None
 
     def at(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p_values, x_rest, z_rest) at other theta, by a fresh Newton solve of the rest state.
+        """(p_values, x_rest, z_rest) at other theta: :func:`antig.model.variants.variant_dae`
+        (the one meaning of a parameter change), an independent check of the derivatives.
 
         Parameters
         ----------
@@ -84,28 +84,8 @@ class ParametricModel:
         SteadyStateError
             If no resting state is found at theta.
         """
-        theta = np.asarray(theta, dtype=float)
-        base = self._base.with_parameters(**dict(zip(self.names, theta)))
-        x, z, p_set = rest_state(base)
-        base = base.with_parameters(**{"reflex.p_set": p_set})
-        refs = _references(base, self._refs, x, z)
-        pv = self.dae.p_values.copy()
-        for nm, v in zip(self.names, theta):
-            pv[self.dae.index("p", nm)] = v
-        pv[self.dae.index("p", "reflex.p_set")] = p_set
-        for k, r in zip(self._refs, refs):
-            pv[self.dae.index("p", dae_mod.reference_parameter_name(k))] = r
-        if self.dae.fidelity == "pulsatile":
-            return pv, dae_mod.pulsatile_start(self.dae.spec, self.dae, self._base, x, z), np.zeros(0)
-        return pv, x, z
-
-
-def _references(base, refs, x, z) -> np.ndarray:
-    """The resting references (antig.model.dae.rest_reference_outputs) at (x, z)."""
-    if not refs:
-        return np.zeros(0)
-    f = base.output_function(list(refs.values()))
-    return np.array(f(0.0, x, z, base.u_rest(), base.p_values)).ravel()
+        v = variant_dae(self.dae, dict(zip(self.names, np.asarray(theta, dtype=float))))
+        return v.p_values, v.x_rest, v.z_rest
 
 
 def parametric_model(spec: ModelSpec, names, where: str = "parameters",
@@ -142,20 +122,13 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters",
     names = resolve_parameters(names, spec, where)
     walls_p = [n for n in names if n.startswith("walls.")]
     free = tuple(n for n in names if n not in walls_p)
-    # the model's one symbolic pass (shared with the names' check above), first without
-    # autoregulation (its references are the resting pressures, so the resting state is
-    # the same with it on), as antig.model.dae.build_dae does
-    base = dae_mod.assembled_dae(spec, "beat-averaged", free, myogenic_ref=None)
-    x0, z0, p_set = rest_state(base)
-    base = base.with_parameters(**{"reflex.p_set": p_set})
+    # the build (antig.model.dae.build_dae): the references are parameters after the
+    # DAE's own, and its rest model (without them) is the system the resting state solves
+    dae = dae_mod.build_dae(spec, fidelity, free)
+    base = dae.rest_model
+    x0, z0 = base.x_rest, base.z_rest
     ref_out = dae_mod.rest_reference_outputs(spec)
-    refs = _references(base, ref_out, x0, z0)
-    # then with the references as parameters after the DAE's own
-    dae = dae_mod.assembled_dae(spec, fidelity, free, myogenic_ref=dict(zip(ref_out, refs)), ref_parameters=True)
     p_names = dae.p_names
-    pv = dae.p_values.copy()
-    pv[p_names.index("reflex.p_set")] = p_set
-    dae = replace(dae, p_values=pv, x_rest=x0, z_rest=z0)
 
     # --- implicit function theorem on the resting-state equations (of pass 1) ----------
     i_set = base.index("p", "reflex.p_set")
@@ -186,10 +159,9 @@ def parametric_model(spec: ModelSpec, names, where: str = "parameters",
         # the pulsatile start is affine in the resting state: its derivative is the map
         # of the derivative minus the map of zero
         start = lambda xx, zz: dae_mod.pulsatile_start(spec, dae, base, xx, zz)  # noqa: E731
-        dae = replace(dae, x_rest=start(x0, z0), z_rest=np.zeros(0))
         off = start(np.zeros(nx), np.zeros(nz))
         dx0 = np.column_stack([start(dx0[:, j], dz0[:, j]) - off for j in range(len(names))]) \
             if names else np.zeros((len(dae.x_names), 0))
         dz0 = np.zeros((0, len(names)))
     return ParametricModel(dae=dae, names=names, theta=theta, units=[parameter_unit(n, spec) for n in names],
-                           dp_dtheta=dp, dx0_dtheta=dx0, dz0_dtheta=dz0, _base=base, _refs=ref_out)
+                           dp_dtheta=dp, dx0_dtheta=dx0, dz0_dtheta=dz0)

@@ -139,8 +139,7 @@ def _setup(problem, params, intervals, verbose):
     op = OptimizationProblem(op.problem, replace(op.settings, tol=min(op.settings.tol, SENSITIVITY_TOL)))
     from ..ocp.design import ProtectionOCP
 
-    # solve on the DAE whose parameters include theta and the autoregulation references
-    # (ProtectionOCP's own DAE keeps the references constant)
+    # solve on the DAE whose parameters include theta (and, as every DAE, the references)
     ocp = ProtectionOCP(op, verbose=verbose, dae=pm.dae)
     return op, pm, ocp
 
