@@ -5,8 +5,9 @@ reference ``tests/data/nlp_reference_ror7g.npz`` was written by
 ``tests/data/make_nlp_reference.py``, first with the library code of commit 66c929d (the
 commit before the restructuring of ``antig/ocp`` into one-concept files), then again with
 the head circulation of issue 19 (the NLP changed on purpose: new states, waterfalls, the
-model's intraocular pressure as ror-7g's threshold; the file's ``commit`` and
-``antig_tree`` record it): it solved ror-7g at
+model's intraocular pressure as ror-7g's threshold) and once more when the resting
+references became parameters of the NLP (issue 24); the file's ``commit`` and
+``antig_tree`` record the last: it solved ror-7g at
 :data:`INTERVALS` intervals and stored the final NLP's primal point x* (= w), its
 parameters p and constraint multipliers lam_g*, together with what the NLP of that commit
 gave there: f, g, grad f, the Jacobian of g, the Hessian of the Lagrangian f + lam_g' g,
@@ -131,23 +132,6 @@ def nlp_quantities(tr, x, p, lam_g) -> dict:
     return out
 
 
-#: parameters the current NLP has and the reference's does not: the resting references,
-#: made parameters of the graph (issue 24: a parameter change recomputes them without a
-#: rebuild); the reference's NLP held them as constants of the same values
-NEW_PARAMETER_SUFFIXES = (".myogenic_ref", ".rest_perfusion", "cardiopulmonary_ref", "pulse_ref")
-
-
-def _p_by_name(reference, current, vector):
-    """A vector of the reference's layout (``p_names``) in the current NLP's layout: by
-    name, the current defaults for the new parameters."""
-    ref_names = [str(s) for s in reference["p_names"]]
-    out = np.array(current.p_default, dtype=float)
-    pos = {n: k for k, n in enumerate(current.p_names)}
-    for k, n in enumerate(ref_names):
-        out[pos[n]] = vector[k]
-    return out
-
-
 def _assert_close(name, new, ref, rtol=RTOL):
     new, ref = np.atleast_1d(np.asarray(new, dtype=float)), np.atleast_1d(np.asarray(ref, dtype=float))
     assert new.shape == ref.shape, f"{name}: shape {new.shape} != reference {ref.shape}"
@@ -182,22 +166,18 @@ def test_dimensions_names_and_bounds_unchanged(reference, current):
     tr = current
     assert tr.N == INTERVALS
     assert tr.n_w == reference["x"].size and tr.n_g == reference["lam_g"].size
-    ref_names = [str(s) for s in reference["p_names"]]
-    new_names = [n for n in tr.p_names if n not in set(ref_names)]
-    assert [n for n in tr.p_names if n in set(ref_names)] == ref_names  # same order
-    assert new_names and all(n.endswith(NEW_PARAMETER_SUFFIXES) for n in new_names), new_names
+    assert list(tr.p_names) == [str(s) for s in reference["p_names"]]
     # the bounds are data (no arithmetic on stored values): they must be equal, infinities included
     for key in ("lbx", "ubx", "lbg", "ubg"):
         np.testing.assert_array_equal(getattr(tr, key), reference[key], err_msg=key)
     # the default parameter vector: nominal model numbers, the 1-G resting state (a Newton
     # solve, deterministic), the G and mask-pressure samples of the profile
-    keep = [list(tr.p_names).index(n) for n in ref_names]
-    _assert_close("p_default", np.asarray(tr.p_default)[keep], reference["p_default"])
+    _assert_close("p_default", tr.p_default, reference["p_default"])
     np.testing.assert_array_equal(tr.t_grid, reference["t_grid"])
 
 
 def test_nlp_values_and_derivatives_at_the_recorded_optimum(reference, current):
-    new = nlp_quantities(current, reference["x"], _p_by_name(reference, current, reference["p"]), reference["lam_g"])
+    new = nlp_quantities(current, reference["x"], reference["p"], reference["lam_g"])
     for name in ("jac_g", "hess_lag"):
         for part in ("shape", "colind", "row"):
             np.testing.assert_array_equal(new[f"{name}_{part}"], reference[f"{name}_{part}"],
@@ -225,7 +205,7 @@ def test_structured_derivatives_agree_with_the_reference(reference, current):
     uses below 200 intervals) at the reference point equal the reference's automatic
     derivatives to STRUCTURED_RTOL: the restructuring can change how they are assembled
     without touching ``tr.nlp``."""
-    x, p, lam = reference["x"], _p_by_name(reference, current, reference["p"]), reference["lam_g"]
+    x, p, lam = reference["x"], reference["p"], reference["lam_g"]
     opts = current.derivative_options("structured")
     f, grad_f = opts["grad_f"](x, p)
     g, J = opts["jac_g"](x, p)
@@ -249,7 +229,7 @@ def test_structured_derivatives_agree_with_the_reference(reference, current):
 def test_reference_detects_a_changed_model(reference, current):
     """The check above is not vacuous: a 1e-6 relative change of one wall constant
     (``walls.arteries.A``, one entry of p) moves the NLP's values far beyond RTOL."""
-    p = _p_by_name(reference, current, reference["p"])
+    p = np.array(reference["p"], dtype=float)
     i = list(current.p_names).index("walls.arteries.A")
     p[i] *= 1.0 + 1e-6
     new = nlp_quantities(current, reference["x"], p, reference["lam_g"])

@@ -477,9 +477,10 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     """Assemble the circulation of ``spec`` into a CasADi DAE and find its resting state.
 
     One symbolic pass of the model (per fidelity, shared with :func:`free_parameter_names`
-    and :func:`assembled_dae`): the resting state is found first without local
-    autoregulation, which gives its reference pressures (the resting transmural
-    pressures, so the resting state is the same with it switched on), then with them.
+    and :func:`assembled_dae`): the resting state is found without local autoregulation
+    (the rest model: each myogenic, head-autoregulation and reserve state relaxes to 1),
+    which gives the reference pressures (the resting transmural pressures, so the full
+    model rests in the same state).
     The references are parameters of the DAE (:func:`reference_parameter_name`, after the
     others), so that a new parameter value recomputes them without a rebuild
     (:func:`antig.model.variants.variant_dae`: what a parameter change means).
@@ -533,7 +534,9 @@ def build_dae(spec: ModelSpec, fidelity: str = "beat-averaged", free: tuple[str,
     base = assembled_dae(spec, "beat-averaged", free, myogenic_ref=refs, ref_parameters=True)
     dae = base if fidelity == "beat-averaged" else assembled_dae(spec, fidelity, free, myogenic_ref=refs,
                                                                  ref_parameters=True)
-    x0, z0, p_set = rest_state(base, guess=rest_guess)
+    # the resting state IS the rest model's (with the references at their resting values
+    # the full model rests there too: every myogenic, autoregulation and reserve state at 1)
+    x0, z0, p_set = x_a, z_a, p_set_a
     i_set = dae.index("p", "reflex.p_set")
     dae.p_values[i_set] = p_set
     dae.rest_model = rest_model

@@ -25,6 +25,9 @@ FINAL NLP solve of the result (``result.nlp_solution``: x* = w, p, lam_g*; and
   ``casadi``, ``numpy``, ``created``, and the solve's ``return_status``, ``iterations``,
   ``objective`` (unscaled, kPa^2 s) and ``min_margin_mmHg``.
 
+Re-recorded when the resting references became NLP parameters and the resting state the
+rest model's (issue 24: one meaning of a parameter change; p gained 8 entries, the initial
+state moved by < 4e-8): objective 41 646.65 kPa^2 s (41 646.65 before), 43 iterations.
 Re-recorded with the head circulation of issue 19 (the NLP changed on purpose): n_w 3965,
 n_g 4036, Solve_Succeeded after 38 iterations, objective 35 130.62 kPa^2 s, margin
 0.118 mmHg after a 0.765-mmHg back-off. The first recording, below, was the refactoring's.
