@@ -173,13 +173,18 @@ def _solve_into(op, args: argparse.Namespace, tmp: Path) -> int:
         above = "" if mv["time_above_s"] is None else f", {mv['time_above_s']:.2f} s above {mv['level_g']:g} G"
         say(f"  maneuver {mv['kind']}: {mv['objective']:.4g} {mv['objective_unit']}; peak {mv['peak_g']:.2f} G, "
             f"max onset {mv['max_onset_g_per_s']:.2f} G/s (limit {mv['onset_limit_g_per_s']:g}){above}")
-    if res.violation:
+    if res.violation and res.violation.get("converged", True):
         say(f"  smallest achievable violation {res.violation['max_violation_mmHg']:.2f} mmHg at "
             f"{res.violation['t_max_violation_s']:.2f} s")
+    elif res.violation:
+        say(f"  the elastic re-solve did not converge ({res.solver.get('elastic', {}).get('return_status')}): "
+            "the smallest achievable violation is not known")
     say(f"  IPOPT {res.solver['return_status']}, {res.solver['iterations']} iterations, "
         f"{res.solver['solve_time_s']:.1f} s")
     for p in files.values():
         say(f"  wrote {Path(args.out) / p.name}")
+    for msg in res.messages:  # warnings a user must see, also with --quiet
+        print(f"antig solve: {msg}", file=sys.stderr)
     if status == "failed":
         print(f"antig solve: solver failure ({res.solver['return_status']}); files written to {args.out}",
               file=sys.stderr)

@@ -63,7 +63,7 @@ _LBNP_KEYS = {"none": {"kind"}, "step": {"kind", "mmHg", "start_s", "duration_s"
               "ramp": {"kind", "rate_mmHg_per_min", "to_mmHg", "start_s"}}
 #: the suit's optimisation keys (read by antig.ocp.settings; a simulation ignores them)
 SUIT_OPTIMIZATION_KEYS = {"bladders", "max_kPa", "max_psi", "rate_limit_kPa_per_s", "rate_limit_psi_per_s",
-                          "rated_max_kPa"}
+                          "rated_max_kPa", "causal", "opening_g", "ready_kPa"}
 #: the suit's simulation keys
 SUIT_SIMULATION_KEYS = {"schedule", "pressure_breathing", "delay_s"}
 _SUIT_KEYS = SUIT_SIMULATION_KEYS | SUIT_OPTIMIZATION_KEYS

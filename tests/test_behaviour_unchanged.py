@@ -6,7 +6,7 @@ reference ``tests/data/nlp_reference_ror7g.npz`` was written by
 commit before the restructuring of ``antig/ocp`` into one-concept files), then again with
 the head circulation of issue 19 (the NLP changed on purpose: new states, waterfalls, the
 model's intraocular pressure as ror-7g's threshold) and once more when the resting
-references became parameters of the NLP (issue 24); the file's ``commit`` and
+references became parameters of the NLP (issue 24), and with causal commands (issue 20); the file's ``commit`` and
 ``antig_tree`` record the last: it solved ror-7g at
 :data:`INTERVALS` intervals and stored the final NLP's primal point x* (= w), its
 parameters p and constraint multipliers lam_g*, together with what the NLP of that commit

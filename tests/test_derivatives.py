@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def setup():
-    op = load_optimization_problem("ror-7g", 5)
+    # not causal: these check derivatives (a causal grid adds a knot and bounds the commands)
+    op = load_optimization_problem("ror-7g", 5, overrides={"suit.causal": False})
     dae = build_dae(op.problem.model, "beat-averaged")
     t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
     return op, dae, t0, t_end

@@ -153,7 +153,7 @@ def test_toy_cooptimised_suit(tmp_path):
     # its closed form; the commands are decisions within the [suit] bounds and rate limit
     # (the 1e-3 effort tie-breaker costs only ~2e-6 for a few kPa here, IPOPT's
     # tolerance, so their values are not pinned down)
-    text = TOY.replace('[suit]\nschedule = "standard"', '[suit]\nschedule = "optimize"\nmax_psi = 10.0')
+    text = TOY.replace('[suit]\nschedule = "standard"', '[suit]\nschedule = "optimize"\nmax_psi = 10.0\ncausal = false')
     text = text.replace("smoothness = 0.0", 'smoothness = 0.0\nsuit = "co-optimise"')
     p = tmp_path / "toy.toml"
     p.write_text(text)
@@ -166,6 +166,17 @@ def test_toy_cooptimised_suit(tmp_path):
         assert np.max(np.abs(np.diff(v) / np.diff(res.t_knots))) <= st.rate_limit_kPa_per_s * (1 + 1e-6)
     assert res.schedule.source == "optimised"
     assert res.maneuver["max_onset_g_per_s"] <= 1.0 + 1e-6
+
+
+def test_cooptimised_suit_must_say_it_is_not_causal(tmp_path):
+    """With G as a decision the causal bounds would depend on the G being chosen: the
+    loader refuses a co-optimised suit unless the file sets [suit] causal = false."""
+    text = TOY.replace('[suit]\nschedule = "standard"', '[suit]\nschedule = "optimize"\nmax_psi = 10.0')
+    text = text.replace("smoothness = 0.0", 'smoothness = 0.0\nsuit = "co-optimise"')
+    p = tmp_path / "toy.toml"
+    p.write_text(text)
+    with pytest.raises(ProblemFileError, match="causal = false"):
+        load_optimization_problem(p)
 
 
 @pytest.mark.slow
@@ -194,7 +205,7 @@ DERIV_VARIANTS = {
                    "smoothness = 0.0": "smoothness = 0.01"},
     "plateau": {'kind = "integral"': 'kind = "plateau"\nhold_from_s = 2.0\nhold_to_s = 4.0',
                 "smoothness = 0.0": "smoothness = 0.01"},
-    "co-optimise": {'[suit]\nschedule = "standard"': '[suit]\nschedule = "optimize"\nmax_psi = 10.0',
+    "co-optimise": {'[suit]\nschedule = "standard"': '[suit]\nschedule = "optimize"\nmax_psi = 10.0\ncausal = false',
                     "smoothness = 0.0": 'smoothness = 0.0\nsuit = "co-optimise"'},
 }
 

@@ -152,7 +152,9 @@ def test_failed_backoff_keeps_the_accepted_solution_and_its_status():
     that solve's (regression: they were the failed attempt's, "Infeasible_Problem_Detected"
     beside status "optimal", and its back-off), the failed attempt is recorded apart, and
     the margin reported is the re-simulation of the schedule returned."""
-    res = solve(ROR, intervals=4)
+    # not causal: the 4-interval causal problem is infeasible (the back-off mechanics are
+    # what is tested)
+    res = solve(load_optimization_problem(ROR, 4, overrides={"suit.causal": False}))
     assert res.status == "optimal"
     assert res.solver["return_status"] == "Solve_Succeeded"
     assert res.solver["backoff_failed"] == "Infeasible_Problem_Detected"
@@ -197,6 +199,10 @@ hold_s = 5.0
 [suit]
 schedule = "optimize"
 max_psi = 2.0
+# not causal: with the commands held at 0 below 1.5 G the elastic re-solve of this clearly
+# infeasible problem also reaches the 100-iteration cap (the slow infeasibility report of
+# issue 20; result.json then says violation.converged = false, status "failed")
+causal = false
 [constraint]
 signal = "p_eye"
 min_mmHg = 21.0
@@ -221,7 +227,7 @@ def test_infeasible_reports_violation(tmp_path, capsys):
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     assert result["status"] == "infeasible"
     v = result["violation"]
-    assert v["max_violation_mmHg"] > 0 and math.isfinite(v["t_max_violation_s"])
+    assert v["max_violation_mmHg"] > 0 and math.isfinite(v["t_max_violation_s"]) and v["converged"]
 
 
 @pytest.mark.parametrize("section,key", [("constraint", "bogus"), ("objective", "weight"), ("solver", "degree")])
@@ -243,8 +249,10 @@ def small_tr():
     from antig.ocp.design import build_transcription
 
     # without pressure breathing, so that G is the only exogenous input (the G-as-decision
-    # hook test compares layouts with one exogenous row)
-    op = load_optimization_problem(ROR, intervals=10, overrides={"suit.pressure_breathing": False})
+    # hook test compares layouts with one exogenous row) and not causal (G as a decision
+    # refuses the causal bounds, and the crossing of the opening G would add a knot)
+    op = load_optimization_problem(ROR, intervals=10, overrides={"suit.pressure_breathing": False,
+                                                                  "suit.causal": False})
     dae = build_dae(op.problem.model, "beat-averaged")
     t0, t_end = float(op.problem.profile.knots[0][0]), float(op.problem.t_end_s)
     return op, dae, build_transcription(dae, op.problem.profile, op.settings, t0, t_end)

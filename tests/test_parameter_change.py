@@ -96,7 +96,7 @@ def test_simulate_params_start_at_the_new_rest(nominal, edited):
 
 
 def test_python_resolve_matches_the_sensitivity(monkeypatch):
-    """dJ*/dp of ror-7g (12 intervals) by central differences of ProtectionOCP.solve(params=)
+    """dJ*/dp of ror-7g (30 intervals: coarser causal grids are infeasible) by central differences of ProtectionOCP.solve(params=)
     re-solves equals the post-optimal (KKT) dJ*/dp that ``antig sensitivity`` reports.
     Step 1e-3 relative: the active set holds over several per cent (docs/sensitivity.md), so
     the O(h^2) truncation is ~1e-6; IPOPT at 1e-12 keeps the re-solves' noise at ~1e-8 of
@@ -111,8 +111,8 @@ def test_python_resolve_matches_the_sensitivity(monkeypatch):
     plain = ProtectionOCP.solve
     monkeypatch.setattr(ProtectionOCP, "solve", lambda self, *a, **k: plain(self, *a, **{"backoff": False, **k}))
     ov = {"solver.tol": 1e-12}
-    op = load_optimization_problem("ror-7g", 12, overrides=ov)
-    sens = so.optimal_sensitivity(op, params=VEINS_B, intervals=12, fixed_schedule_margin=False)
+    op = load_optimization_problem("ror-7g", 30, overrides=ov)
+    sens = so.optimal_sensitivity(op, params=VEINS_B, intervals=30, fixed_schedule_margin=False)
     assert sens.kkt.valid[0], sens.kkt.reasons
     ocp = ProtectionOCP(op)
     r0 = ocp.solve(backoff=False)

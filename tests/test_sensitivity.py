@@ -436,6 +436,6 @@ def test_one_sensitivity_run_builds_the_model_once(tmp_path, monkeypatch):
     calls = []
     real = dae_mod.assemble
     monkeypatch.setattr(dae_mod, "assemble", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
-    rc = main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "8", "--out", str(tmp_path / "s")])
+    rc = main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "30", "--out", str(tmp_path / "s")])
     assert rc == 0
     assert calls == ["beat-averaged"], calls

@@ -12,12 +12,13 @@ from ..model import suit as suit_laws
 from ..model.dae import CirculationDAE
 from ..profiles import GProfile
 from ..simulate import input_expressions
+from .causal import causal_upper_bounds, crossing_times
 from .collocation import collocate
 from .nlp import Transcription
 from .settings import OCPSettings
 from .stage import DEGREE, U_SCALE_KPA, StageModel, mesh, radau_matrices
 
-__all__ = ["circulation_stage", "build_time_transcription"]
+__all__ = ["circulation_stage", "build_time_transcription", "opening_g"]
 
 
 class _SymbolicG:
@@ -169,6 +170,13 @@ def build_time_transcription(dae: CirculationDAE, profile: GProfile, settings: O
     brk = [float(t) for t in np.asarray(profile.knots[0], dtype=float)]
     if settings.from_s is not None:
         brk.append(float(settings.from_s))
+    if settings.causal and g_as_decision:
+        raise ValueError("causal commands need G known in advance of the solve: with G as a decision, "
+                         "set causal = False in the settings")
+    causal = settings.causal
+    if causal:
+        # and on the crossings of the valve's opening G: the causal bounds are exact there
+        brk += crossing_times(profile, opening_g(settings, dae), t0, t_end)
     t_grid = mesh(t0, t_end, N, brk)
     tau = radau_matrices()[0]
     hk = np.diff(t_grid)
@@ -187,4 +195,22 @@ def build_time_transcription(dae: CirculationDAE, profile: GProfile, settings: O
                    parallelization=parallelization)
     tr.dae, tr.profile, tr.settings, tr.groups = dae, profile, settings, groups
     tr.info["J_ref"] = tr.J_ref
+    if causal:
+        tr.ubx = causal_upper_bounds(tr, profile, opening_g(settings, dae), settings.ready_kPa)
     return tr
+
+
+def opening_g(settings: OCPSettings, dae: CirculationDAE) -> float:
+    """The opening G of the causal condition: the settings' or the model's standard valve's.
+
+    Parameters
+    ----------
+    settings : OCPSettings
+    dae : CirculationDAE
+
+    Returns
+    -------
+    float
+        G.
+    """
+    return float(dae.spec.suit.valve_start if settings.opening_g is None else settings.opening_g)

@@ -17,7 +17,8 @@ from ..model.dae import VALVE_WIDTH_MMHG, VALVE_WIDTH_PARAM, CirculationDAE, bui
 from ..model.variants import variant_dae
 from ..profiles import GProfile
 from ..simulate import SimulationResult, read_suit_csv, simulate
-from .circulation import build_time_transcription
+from .causal import causal_upper_bounds
+from .circulation import build_time_transcription, opening_g
 from .constraint import MARGIN_TOL_MMHG, RESIM_DT_S, margin
 from .blas import blas_single_thread
 from .heap import solver_heap
@@ -505,6 +506,9 @@ class ProtectionOCP:
         if params and self.dae.fidelity == "pulsatile":
             raise ValueError(PARAMS_MESSAGE)
         dae = variant_dae(self.dae, params) if params else self.dae
+        if st.causal:
+            # the commands' causal bounds follow the G of this solve (antig.ocp.causal)
+            tr.ubx = causal_upper_bounds(tr, profile, opening_g(st, dae), st.ready_kPa)
         P = tr.parameter_vector(params=None, profile=profile)
         P[tr.ix_p_model] = dae.p_values
         P[tr.ix_p_x0] = tr.initial_state(dae.x_rest)
@@ -671,6 +675,8 @@ class ProtectionOCP:
                 tre = build_transcription(self.dae, prob.profile, st, self.t0, self.t_end, elastic=True)
                 self._elastic = (tre, make_solver(tre, self.verbose, linear=self.linear_solver))
             tre, Se = self._elastic
+            if st.causal:
+                tre.ubx = causal_upper_bounds(tre, profile, opening_g(st, dae), st.ready_kPa)
             lbg_e, ubg_e = tre.signal_bounds(st.min_mmHg, active)
             w0e = tre.initial_guess(interp(g_res.x), interp(g_res.z), u_guess, P, st.min_mmHg, active)
             ubx_e = tre.ubx.copy()
@@ -690,12 +696,17 @@ class ProtectionOCP:
             cmds, sched, resim = realise(we, tre)
             m, tm = margin(resim, st)
             t_col_e = tre.colloc_times(we)
+            # converged: the smallest achievable violation; otherwise only the last
+            # iterate's, which says nothing about how close the problem can get
+            converged = se.get("return_status") in IPOPT_SUCCESS
             violation = {"max_violation_mmHg": max_s, "t_max_violation_s": float(t_col_e[k]),
-                         "resim_min_margin_mmHg": m, "t_resim_min_margin_s": tm}
-            if se.get("return_status") in IPOPT_SUCCESS:
+                         "resim_min_margin_mmHg": m, "t_resim_min_margin_s": tm, "converged": bool(converged)}
+            if converged:
                 status = "infeasible" if max_s > MARGIN_TOL_MMHG / 5 else status
             objective = float(tre.effort_fun(we))
-            self._say(f"  smallest achievable violation {max_s:.2f} mmHg at {t_col_e[k]:.2f} s")
+            self._say(f"  smallest achievable violation {max_s:.2f} mmHg at {t_col_e[k]:.2f} s" if converged else
+                      f"  the elastic re-solve ended {se.get('return_status')}: the smallest achievable violation "
+                      f"is not known (its last iterate: {max_s:.2f} mmHg at {t_col_e[k]:.2f} s)")
         solver["total_s"] = time.perf_counter() - t_all
         t_r = resim.t
         t_knots = final_tr.schedule_knots(nlp_sol["w"])[0]

@@ -31,7 +31,7 @@ __all__ = ["RESULT_FIELDS", "prepare_out_dir", "valve_table", "valve_table_check
 RESULT_FIELDS = {
     "": ["status", "problem", "objective", "objective_kind", "effort_kPa2_s", "constraint",
          "bladders", "baselines", "valve_table", "violation", "maneuver", "solver", "files", "versions",
-         "notes"],
+         "messages", "notes"],
     "constraint": ["signal", "min_mmHg", "from_s", "above_g", "min_margin_mmHg", "t_min_margin_s"],
     "baselines.none": ["objective", "effort_kPa2_s", "min_margin_mmHg", "t_min_margin_s"],
     "valve_table": ["file", "min_margin_mmHg", "t_min_margin_s", "effort_kPa2_s", "loss_mmHg"],
@@ -183,7 +183,11 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
                        "above_g": st.above_g, "min_margin_mmHg": res.min_margin_mmHg,
                        "t_min_margin_s": res.t_min_margin_s},
         "bladders": {"mode": st.bladders, "names": list(prob.model.suit.bladders),
-                     "max_kPa": st.max_kPa, "rate_limit_kPa_per_s": st.rate_limit_kPa_per_s},
+                     "max_kPa": st.max_kPa, "rate_limit_kPa_per_s": st.rate_limit_kPa_per_s,
+                     "causal": st.causal,
+                     "opening_g": (prob.model.suit.valve_start if st.opening_g is None else st.opening_g)
+                     if st.causal else None,
+                     "ready_kPa": st.ready_kPa if st.causal else None},
         "baselines": {k: {f: v.get(f) for f in RESULT_FIELDS["baselines.none"]} for k, v in res.baselines.items()},
         "valve_table": valve,
         "violation": res.violation,
@@ -219,6 +223,7 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
         "files": {"model": {"path": str(prob.model.file), "sha256": sha256_of(prob.model.file)},
                   "problem": {"path": str(prob.file), "sha256": sha256_of(prob.file)}},
         "versions": package_versions(),
+        "messages": list(res.messages),
         "notes": "effort = bladder mean of integral u^2 dt (kPa^2 s) on the 0.01-s re-simulation grid; "
                  "margins are signal - threshold from the re-simulation, not from the NLP; "
                  "valve_table is the schedule condensed into a G-valve law, re-simulated",

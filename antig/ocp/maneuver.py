@@ -212,6 +212,9 @@ def build_maneuver_transcription(dae: CirculationDAE, st: OCPSettings, man: Mane
     bladders = list(dae.spec.suit.bladders)
     if coopt and not bladders:
         raise ValueError(f"model {dae.spec.name} has no suit bladders to optimise")
+    if coopt and st.causal:
+        raise ValueError("a suit co-optimised with G as a decision cannot be held causal: set causal = False "
+                         "in the settings ([suit] causal = false) or fly a given suit")
     groups = ([bladders] if st.bladders == "shared" else [[b] for b in bladders]) if coopt else []
     ng = len(groups)
     stage = circulation_stage(dae, st, groups, g_control=True, suit="none" if coopt else suit)

@@ -18,7 +18,8 @@ from ..model.dae import CirculationDAE
 from ..profiles import GProfile
 from ..simulate import input_expressions, simulate
 from .derivatives import _to_casadi
-from .circulation import circulation_stage
+from .causal import causal_upper_bounds
+from .circulation import circulation_stage, opening_g
 from .collocation import collocate
 from .nlp import Transcription
 from .objectives import objective as objective_kind
@@ -534,4 +535,7 @@ def build_phase_transcription(dae: CirculationDAE, profile: GProfile, settings: 
     tr.effort_fun = ca.Function("effort", [w_sym], [w_sym[i_end] * stage.x_scale[i_e]])
     q = sp.csc_matrix((tr.n_w, tr.n_w)) if quad is None else quad
     tr.info["smooth_fun"] = ca.Function("smooth", [w_sym], [0.5 * ca.bilin(_to_casadi(q * J_ref), w_sym, w_sym)])
+    if settings.causal:
+        # on the knot times of the standard-valve run (a solution's beats stretch a little)
+        tr.ubx = causal_upper_bounds(tr, profile, opening_g(settings, dae), settings.ready_kPa)
     return tr

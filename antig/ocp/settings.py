@@ -15,6 +15,7 @@ from ..problem import (SUIT_OPTIMIZATION_KEYS, SUIT_SIMULATION_KEYS, Problem, Pr
                        problem_from_table, problem_path)
 from ..schema import Section
 from ..simulate import read_suit_csv
+from .causal import READY_MAX_KPA
 from .constraint import PathConstraint
 from .objectives import OBJECTIVE_KINDS
 
@@ -116,6 +117,16 @@ class OCPSettings:
         first solves the problem with each of them in turn, each started from the
         re-simulated optimum of the one before, and starts the problem's own weight from
         the last (:meth:`antig.ocp.design.ProtectionOCP.solve`). Empty: solve directly.
+    causal : bool
+        While G is below ``opening_g``, the commands stay at or below ``ready_kPa``
+        (:mod:`antig.ocp.causal`): a schedule a G-valve can fly. False: the optimum may
+        inflate ahead of the G it will meet.
+    opening_g : float or None
+        The valve's opening G of the causal condition, G; None: the model's standard
+        valve start (``[suit] valve_start``, 1.5 G in the reference model).
+    ready_kPa : float
+        The ready pressure of the causal condition, kPa (0 to
+        :data:`antig.ocp.causal.READY_MAX_KPA`).
     """
 
     signal: str = "p_eye"
@@ -138,6 +149,9 @@ class OCPSettings:
     initial_guess: object = "standard"  # "standard" | "none" | SuitSchedule
     mesh_sequence: bool = False
     smoothness_continuation: tuple[float, ...] = ()
+    causal: bool = True
+    opening_g: float | None = None
+    ready_kPa: float = 0.0
 
     @property
     def constraint(self) -> PathConstraint:
@@ -453,6 +467,14 @@ def optimization_problem_from_table(path: Path, raw: dict, intervals: int | None
             suit_s.fail(given, f"{val:.1f} kPa is above the suit's rated {rated:g} kPa ([suit] rated_max_kPa raises "
                         f"it){hint}")
         setattr(st, "max_kPa" if base == "max" else "rate_limit_kPa_per_s", float(val))
+    st.causal = suit_s.boolean("causal", default=True)
+    if "opening_g" in suit:
+        st.opening_g = suit_s.number("opening_g", 1.0, 9.0)
+    st.ready_kPa = suit_s.number("ready_kPa", 0.0, READY_MAX_KPA, default=0.0)
+    if maneuver is not None and maneuver.suit == "co-optimise" and st.causal:
+        suit_s.fail("causal", "a suit co-optimised with G as a decision cannot be held causal (its commands "
+                    "would be bounded by the G the optimiser is choosing): set [suit] causal = false (the "
+                    "optimum may then inflate ahead of G) or fly a given suit (schedule = \"standard\")")
     tr = sol.get("transcription", "collocation")
     if tr not in TRANSCRIPTIONS:
         sol_s.fail("transcription", f"{tr!r} is not one of {', '.join(TRANSCRIPTIONS)}")

@@ -66,6 +66,10 @@ def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str
     return ["gz", *[f"suit_{b}_kPa" for b in bl]], np.column_stack([grid, *cols])
 
 
+#: margins closer than this count as equal when the table is compared with the valve, mmHg
+TIE_MMHG = 0.05
+
+
 def valve_table_check(res: OptimizationResult, header, rows) -> dict:
     """Re-simulate the valve table as a G-valve law on the problem's profile.
 
@@ -124,5 +128,15 @@ def analyse(res: OptimizationResult, step_g: float = 0.25) -> dict:
         re-simulated margin, effort and loss (:func:`valve_table_check`).
     """
     header, rows = valve_table(res, step_g)
-    res.valve_law = {"header": header, "rows": rows, "check": valve_table_check(res, header, rows)}
+    check = valve_table_check(res, header, rows)
+    res.valve_law = {"header": header, "rows": rows, "check": check}
+    std = (res.baselines or {}).get("standard")
+    if std is not None and (check["min_margin_mmHg"] < std["min_margin_mmHg"] - TIE_MMHG or (
+            check["min_margin_mmHg"] <= std["min_margin_mmHg"] + TIE_MMHG
+            and check["effort_kPa2_s"] > std["effort_kPa2_s"])):
+        res.messages.append(
+            f"valve_table.csv, flown as a G-valve law, keeps a re-simulated margin of {check['min_margin_mmHg']:.2f} mmHg "
+            f"for {check['effort_kPa2_s']:.1f} kPa^2 s: worse than the standard valve ({std['min_margin_mmHg']:.2f} mmHg "
+            f"for {std['effort_kPa2_s']:.1f} kPa^2 s). The optimum depends on time, not on G alone: fly schedule.csv, "
+            "or the standard valve")
     return res.valve_law

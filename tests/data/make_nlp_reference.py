@@ -25,6 +25,8 @@ FINAL NLP solve of the result (``result.nlp_solution``: x* = w, p, lam_g*; and
   ``casadi``, ``numpy``, ``created``, and the solve's ``return_status``, ``iterations``,
   ``objective`` (unscaled, kPa^2 s) and ``min_margin_mmHg``.
 
+Re-recorded with causal commands (issue 20: a knot at the crossing of 1.5 G, the
+commands bounded at 0 before it): objective 58 275.84 kPa^2 s, 24 iterations.
 Re-recorded when the resting references became NLP parameters and the resting state the
 rest model's (issue 24: one meaning of a parameter change; p gained 8 entries, the initial
 state moved by < 4e-8): objective 41 646.65 kPa^2 s (41 646.65 before), 43 iterations.

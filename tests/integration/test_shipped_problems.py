@@ -5,6 +5,7 @@ problems' doubling checks are `python -m benchmarks mesh`)."""
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from antig.ocp.design import solve
@@ -56,10 +57,13 @@ def test_shipped_problem_solves_with_resimulated_margin(shipped, name):
     assert res.status == "optimal", res.solver
     # the margin comes from the 0.01-s re-simulation, not from the NLP
     assert res.min_margin_mmHg >= -0.5
+    if res.baselines["standard"]["min_margin_mmHg"] >= 0:
+        # where the valve keeps the margin, the optimum spends less
+        assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["ror-7g", "sacm"])
+@pytest.mark.parametrize("name", ["ror-7g"])  # sacm: the valve keeps its window (from 8 s)
 def test_optimum_keeps_the_margin_where_the_standard_valve_fails(shipped, name):
     res = _solve_shipped(shipped, name)
     assert res.baselines["standard"]["min_margin_mmHg"] < -0.5  # the valve fails (shipped so)
@@ -77,3 +81,21 @@ def test_optimum_uses_less_effort_where_the_standard_valve_keeps_the_margin(tmp_
     assert res.baselines["standard"]["min_margin_mmHg"] >= 0
     assert res.status == "optimal" and res.min_margin_mmHg >= -0.5
     assert res.effort_kPa2_s < res.baselines["standard"]["effort_kPa2_s"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_optimum_is_causal(shipped, name):
+    """Issue 20: no command above the ready pressure while G is below the opening G, on a
+    1-ms grid of the piecewise-linear commands (what schedule.csv and the re-simulation
+    fly). The shipped problems keep the defaults: causal, ready 0 kPa, opening 1.5 G (the
+    reference model's standard valve). 1e-6 kPa: IPOPT's bound tolerance."""
+    res = _solve_shipped(shipped, name)
+    st = res.problem.settings
+    assert st.causal and st.ready_kPa == 0.0 and st.opening_g is None
+    assert res.problem.model.suit.valve_start == 1.5
+    t = np.arange(res.t_knots[0], res.t_knots[-1], 1e-3)
+    below = res.problem.profile(t) < 1.5
+    assert below.any()  # every shipped profile starts at 1 G
+    for bladder, c in res.commands_kPa.items():
+        assert np.interp(t, res.t_knots, c)[below].max() <= 1e-6, bladder
