@@ -154,6 +154,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _solve_into(op, args: argparse.Namespace, tmp: Path) -> int:
+    from .ocp.constraint import MARGIN_TOL_MMHG
     from .ocp.design import solve
     from .ocp.export import public_status, write_result
 
@@ -168,6 +169,10 @@ def _solve_into(op, args: argparse.Namespace, tmp: Path) -> int:
         f"{res.baselines['standard']['effort_kPa2_s']:.1f}, none 0); re-simulated min margin "
         f"{res.min_margin_mmHg:.2f} mmHg at {res.t_min_margin_s:.2f} s (standard "
         f"{res.baselines['standard']['min_margin_mmHg']:.2f}, none {res.baselines['none']['min_margin_mmHg']:.2f})")
+    if status in ("optimal", "acceptable") and -MARGIN_TOL_MMHG <= res.min_margin_mmHg < 0:
+        say(f"  the margin is negative but within the {MARGIN_TOL_MMHG:g}-mmHg tolerance, and accepted: the NLP holds "
+            "the threshold at its collocation points, and the 0.01-s re-simulation dips between them by the "
+            "discretisation error (a larger shortfall raises the threshold locally and re-solves)")
     if res.maneuver:
         mv = res.maneuver
         above = "" if mv["time_above_s"] is None else f", {mv['time_above_s']:.2f} s above {mv['level_g']:g} G"

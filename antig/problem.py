@@ -47,7 +47,7 @@ from .schema import Section
 from .model.dae import FIDELITIES
 from .model.spec import ModelFileError, ModelSpec, load_model, model_path
 from .profiles import GProfile, get_profile
-from .simulate import read_suit_csv
+from .simulate import ValveTable, read_suit_file
 
 __all__ = ["ProblemFileError", "Problem", "load_problem", "problem_from_table", "problem_path", "SCHEMA"]
 
@@ -321,7 +321,8 @@ def problem_from_table(path: Path, raw: dict, suit_override: str | None = None,
         if csv_path.suffix.lower() != ".csv":
             suit_sec.fail("schedule", f"{schedule!r} is not 'none', 'standard', 'optimize' or a .csv file")
         try:
-            suit = read_suit_csv(csv_path, tuple(model.suit.bladders))
+            # a time schedule, or a valve table (first column gz) flown on the profile below
+            suit = read_suit_file(csv_path, tuple(model.suit.bladders))
         except ValueError as exc:
             raise ProblemFileError(str(exc)) from None
 
@@ -336,6 +337,9 @@ def problem_from_table(path: Path, raw: dict, suit_override: str | None = None,
     if t_end < float(profile.knots[0][-1]) - 1e-9 and not (profile_is_guess or "maneuver" in raw):
         warnings.warn(f"{path}: [simulation] t_end_s = {t_end:g} s ends before the G profile "
                       f"({float(profile.knots[0][-1]):g} s): the rest of the profile is not simulated", stacklevel=2)
+    if isinstance(suit, ValveTable):
+        # the law flown on this run's G (knots every 0.01 s, as antig solve re-simulates it)
+        suit = suit.schedule(profile, t0, t_end)
     return Problem(
         name=name, description=description, file=path, model=model, fidelity=fidelity,
         profile=profile, suit=suit, pressure_breathing=pbg, t_end_s=t_end, dt_s=dt,

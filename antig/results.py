@@ -132,7 +132,7 @@ class SavedResult:
         if self.record:
             r = self.record
             lines.append(f"status {r.get('status')}; effort {r.get('effort_kPa2_s', float('nan')):.1f} kPa^2 s; "
-                         f"min margin {r.get('min_margin_mmHg', float('nan')):.2f} mmHg")
+                         f"min margin {(r.get('constraint') or {}).get('min_margin_mmHg', float('nan')):.2f} mmHg")
         return short_repr(f"SavedResult({self.kind}, {str(self.folder)!r})", lines)
 
 

@@ -44,6 +44,10 @@ __all__ = [
     "simulate",
     "input_expressions",
     "read_suit_csv",
+    "read_valve_table",
+    "read_suit_file",
+    "ValveTable",
+    "INFO_COLUMNS",
     "column_name",
 ]
 
@@ -236,14 +240,105 @@ def _is_number(text: str) -> bool:
     return True
 
 
+#: the suit files' informational columns (read, not used: G and time come from the run)
+INFO_COLUMNS = ("gz", "t_from_onset_s")
+
+
+def _read_rows(path: Path, what: str):
+    if not path.is_file():
+        raise ValueError(f"{path}: {what} file not found")
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            # keep each row's line number in the file (comments and blank lines skipped)
+            rows = [(n, r) for n, r in enumerate(csv.reader(fh), start=1) if r and not r[0].startswith("#")]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{path}: not a CSV text file ({type(exc).__name__})") from None
+    if not rows:
+        raise ValueError(f"{path}: empty {what}")
+    return rows
+
+
+def _pressure_columns(path: Path, head_line: int, header: list[str], first: int,
+                      bladders: tuple[str, ...] | None) -> dict[str, dict[str, int]]:
+    """bladder -> unit -> column index of the command columns ``suit_<bladder>_cmd_kPa`` /
+    ``_cmd_psi`` (or, deprecated, ``suit_<bladder>_kPa`` / ``_psi``) from column ``first``
+    on; informational columns (:data:`INFO_COLUMNS`) are skipped."""
+    columns: dict[str, dict[str, int]] = {}
+    old = []
+    for j, h in enumerate(header[first:], start=first):
+        if h in INFO_COLUMNS:
+            if columns:
+                raise ValueError(f"{path}: line {head_line}: column {j + 1} ({h}) must come before the command columns")
+            continue
+        unit = next((u for u in ("kPa", "psi") if h.startswith("suit_") and h.endswith("_" + u)), None)
+        if unit is None:
+            raise ValueError(f"{path}: line {head_line}: column {j + 1} is not suit_<bladder>_cmd_kPa or "
+                             "suit_<bladder>_cmd_psi")
+        b = h[len("suit_"):-len(unit) - 1]
+        if b.endswith("_cmd"):
+            b = b[:-len("_cmd")]
+        else:
+            old.append(h)
+        if bladders is not None and b not in bladders:
+            raise ValueError(f"{path}: line {head_line}: unknown bladder {b!r}; the model has {', '.join(bladders)}")
+        if unit in columns.setdefault(b, {}):
+            raise ValueError(f"{path}: line {head_line}: a command column of bladder {b!r} in {unit} appears twice")
+        columns[b][unit] = j
+    if not columns:
+        raise ValueError(f"{path}: line {head_line}: no suit_<bladder>_cmd_kPa column")
+    if old:
+        warnings.warn(f"{path}: the column name(s) {', '.join(old)} are deprecated: the commands are "
+                      "suit_<bladder>_cmd_kPa / _cmd_psi (the next release refuses the old names)",
+                      DeprecationWarning, stacklevel=3)
+    return columns
+
+
+def _numeric_rows(path: Path, rows, header, columns, rated_max_kPa: float, key_name: str):
+    """[key, *commands in kPa] per data row, validated (the key column first)."""
+    info = {j for j, h in enumerate(header) if h in INFO_COLUMNS}
+    data = []
+    for lineno, r in rows[1:]:
+        if len(r) != len(header):
+            raise ValueError(f"{path}: line {lineno}: expected {len(header)} cells, got {len(r)}")
+        try:
+            vals = [float(c) for c in r]
+        except ValueError:
+            bad = next(j for j, c in enumerate(r) if not _is_number(c))
+            raise ValueError(f"{path}: line {lineno}: column {bad + 1} is not a number") from None
+        if not all(math.isfinite(v) for j, v in enumerate(vals) if j not in info or j == 0):
+            raise ValueError(f"{path}: line {lineno}: non-finite value")
+        if data and vals[0] <= data[-1][0]:
+            raise ValueError(f"{path}: line {lineno}: {key_name} {vals[0]} does not increase")
+        kpa = []
+        for b, cols in columns.items():
+            v = {u: (vals[j] if u == "kPa" else float(units.convert(vals[j], "psi", "kPa"))) for u, j in cols.items()}
+            if any(x < 0 for x in v.values()):
+                raise ValueError(f"{path}: line {lineno}: negative suit pressure")
+            if any(x > rated_max_kPa for x in v.values()):
+                u = next(u for u, x in v.items() if x > rated_max_kPa)
+                hint = " (kPa numbers under a _psi header?)" if u == "psi" and vals[cols[u]] <= rated_max_kPa else ""
+                raise ValueError(f"{path}: line {lineno}: {header[cols[u]]} {vals[cols[u]]:g} {u} is above any suit's "
+                                 f"rated {rated_max_kPa:g} kPa{hint}")
+            if len(v) == 2 and abs(v["kPa"] - v["psi"]) > 1e-4 * max(1.0, v["kPa"]):
+                raise ValueError(f"{path}: line {lineno}: the kPa and psi commands of bladder {b!r} disagree")
+            kpa.append(v.get("kPa", v.get("psi")))
+        data.append([vals[0], *kpa])
+    if len(data) < 2:
+        raise ValueError(f"{path}: a {key_name} table needs at least 2 rows")
+    return np.array(data)
+
+
 def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None,
                   rated_max_kPa: float = units.SUIT_RATED_MAX_KPA) -> SuitSchedule:
-    """Read a suit schedule CSV: ``t_s``, optionally ``gz``, then per-bladder pressures.
+    """Read a suit schedule CSV: ``t_s``, optionally ``t_from_onset_s`` and ``gz``, then the
+    commands per bladder.
 
-    Pressure columns are ``suit_<bladder>_kPa`` or ``suit_<bladder>_psi`` (both may be
-    given, as ``antig solve`` exports them: they must then agree to 1e-4 kPa, the
-    exports' rounding). A ``gz`` column is informational and ignored (G comes from the
-    problem's profile).
+    Command columns are ``suit_<bladder>_cmd_kPa`` or ``suit_<bladder>_cmd_psi``, gauge
+    (relative to cabin pressure); both may be given, as ``antig solve`` exports them: they
+    must then agree to 1e-4 kPa, the exports' rounding. The names without ``_cmd``
+    (``suit_<bladder>_kPa``) are read with a DeprecationWarning. ``t_from_onset_s`` and
+    ``gz`` are informational and ignored (time runs from the run's start, ``t_s``; G comes
+    from the problem's profile).
 
     Parameters
     ----------
@@ -267,67 +362,118 @@ def read_suit_csv(path: str | Path, bladders: tuple[str, ...] | None = None,
         file and the line.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: suit schedule file not found")
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            # keep each row's line number in the file (comments and blank lines skipped)
-            rows = [(n, r) for n, r in enumerate(csv.reader(fh), start=1) if r and not r[0].startswith("#")]
-    except (UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"{path}: not a CSV text file ({type(exc).__name__})") from None
-    if not rows:
-        raise ValueError(f"{path}: empty suit schedule")
+    rows = _read_rows(path, "suit schedule")
     head_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
     if header[0] != "t_s" or len(header) < 2:
         # the header itself is not echoed: an error never repeats a file's contents
-        raise ValueError(f"{path}: line {head_line}: the header must be t_s[,gz],suit_<bladder>_kPa,... "
-                         f"(its first of {len(header)} column(s) is not t_s)")
-    columns: dict[str, dict[str, int]] = {}  # bladder -> unit -> column index
-    for j, h in enumerate(header[1:], start=1):
-        if h == "gz" and j == 1:
-            continue
-        unit = next((u for u in ("kPa", "psi") if h.startswith("suit_") and h.endswith("_" + u)), None)
-        if unit is None:
-            raise ValueError(f"{path}: line {head_line}: column {j + 1} is not suit_<bladder>_kPa or suit_<bladder>_psi")
-        b = h[len("suit_"):-len(unit) - 1]
-        if bladders is not None and b not in bladders:
-            raise ValueError(f"{path}: line {head_line}: unknown bladder {b!r}; the model has {', '.join(bladders)}")
-        if unit in columns.setdefault(b, {}):
-            raise ValueError(f"{path}: line {head_line}: column {h!r} appears twice")
-        columns[b][unit] = j
-    if not columns:
-        raise ValueError(f"{path}: line {head_line}: no suit_<bladder>_kPa column")
-    data = []
-    for lineno, r in rows[1:]:
-        if len(r) != len(header):
-            raise ValueError(f"{path}: line {lineno}: expected {len(header)} cells, got {len(r)}")
-        try:
-            vals = [float(c) for c in r]
-        except ValueError:
-            bad = next(j for j, c in enumerate(r) if not _is_number(c))
-            raise ValueError(f"{path}: line {lineno}: column {bad + 1} is not a number") from None
-        if not all(math.isfinite(v) for v in vals):
-            raise ValueError(f"{path}: line {lineno}: non-finite value")
-        if data and vals[0] <= data[-1][0]:
-            raise ValueError(f"{path}: line {lineno}: time {vals[0]} s does not increase")
-        kpa = []
-        for b, cols in columns.items():
-            v = {u: (vals[j] if u == "kPa" else float(units.convert(vals[j], "psi", "kPa"))) for u, j in cols.items()}
-            if any(x < 0 for x in v.values()):
-                raise ValueError(f"{path}: line {lineno}: negative suit pressure")
-            if any(x > rated_max_kPa for x in v.values()):
-                u = next(u for u, x in v.items() if x > rated_max_kPa)
-                hint = " (kPa numbers under a _psi header?)" if u == "psi" and vals[cols[u]] <= rated_max_kPa else ""
-                raise ValueError(f"{path}: line {lineno}: suit_{b}_{u} {vals[cols[u]]:g} {u} is above any suit's "
-                                 f"rated {rated_max_kPa:g} kPa{hint}")
-            if len(v) == 2 and abs(v["kPa"] - v["psi"]) > 1e-4 * max(1.0, v["kPa"]):
-                raise ValueError(f"{path}: line {lineno}: suit_{b}_kPa and suit_{b}_psi disagree")
-            kpa.append(v.get("kPa", v.get("psi")))
-        data.append([vals[0], *kpa])
-    if len(data) < 2:
-        raise ValueError(f"{path}: a schedule needs at least 2 rows")
-    arr = np.array(data)
+        raise ValueError(f"{path}: line {head_line}: the header must be t_s[,t_from_onset_s][,gz],"
+                         f"suit_<bladder>_cmd_kPa,... (its first of {len(header)} column(s) is not t_s)")
+    columns = _pressure_columns(path, head_line, header, 1, bladders)
+    arr = _numeric_rows(path, rows, header, columns, rated_max_kPa, "time")
     return SuitSchedule.from_knots(arr[:, 0], {b: arr[:, k + 1] for k, b in enumerate(columns)}, str(path))
+
+
+@dataclass(frozen=True)
+class ValveTable:
+    """A G-valve law: commanded pressure per bladder as a function of G, linear between the
+    table's rows, held above the last and zero below the first.
+
+    Attributes
+    ----------
+    gz : numpy.ndarray
+        G of the rows, increasing.
+    commands_kPa : dict of str to numpy.ndarray
+        Command of each bladder at those G, kPa gauge.
+    source : str
+        The file it came from.
+    """
+
+    gz: np.ndarray
+    commands_kPa: Mapping[str, np.ndarray]
+    source: str = ""
+
+    def schedule(self, profile: GProfile, t0: float, t_end: float, dt: float = 0.01) -> SuitSchedule:
+        """The law flown on ``profile``: a time schedule with knots every ``dt`` s.
+
+        Parameters
+        ----------
+        profile : GProfile
+            G(t).
+        t0, t_end : float
+            The run, s.
+        dt : float
+            Knot step, s (0.01 s: the re-simulation grid of ``antig solve``).
+
+        Returns
+        -------
+        SuitSchedule
+        """
+        n = int(round((t_end - t0) / dt))
+        t = t0 + dt * np.arange(n + 1)
+        if t[-1] < t_end - 1e-9:
+            t = np.append(t, t_end)
+        g = np.asarray(profile(t), dtype=float)
+        cmds = {b: np.interp(g, self.gz, c, left=0.0) for b, c in self.commands_kPa.items()}
+        return SuitSchedule.from_knots(t, cmds, f"valve table {self.source}")
+
+
+def read_valve_table(path: str | Path, bladders: tuple[str, ...] | None = None,
+                     rated_max_kPa: float = units.SUIT_RATED_MAX_KPA) -> ValveTable:
+    """Read a valve table CSV (``valve_table.csv`` of ``antig solve``): ``gz``, then the
+    commands ``suit_<bladder>_cmd_kPa`` / ``_cmd_psi`` (gauge) at those G.
+
+    Parameters
+    ----------
+    path : str or Path
+    bladders : tuple of str, optional
+        The model's bladders.
+    rated_max_kPa : float, optional
+        Highest accepted pressure, kPa.
+
+    Returns
+    -------
+    ValveTable
+
+    Raises
+    ------
+    ValueError
+        As :func:`read_suit_csv` (G must increase).
+    """
+    path = Path(path)
+    rows = _read_rows(path, "valve table")
+    head_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
+    if header[0] != "gz" or len(header) < 2:
+        raise ValueError(f"{path}: line {head_line}: the header must be gz,suit_<bladder>_cmd_kPa,...")
+    columns = _pressure_columns(path, head_line, header, 1, bladders)
+    arr = _numeric_rows(path, rows, header, columns, rated_max_kPa, "G")
+    return ValveTable(arr[:, 0], {b: arr[:, k + 1] for k, b in enumerate(columns)}, str(path))
+
+
+def read_suit_file(path: str | Path, bladders: tuple[str, ...] | None = None,
+                   rated_max_kPa: float = units.SUIT_RATED_MAX_KPA) -> SuitSchedule | ValveTable:
+    """A suit schedule (first column ``t_s``) or a valve table (first column ``gz``).
+
+    Parameters
+    ----------
+    path : str or Path
+    bladders : tuple of str, optional
+    rated_max_kPa : float, optional
+
+    Returns
+    -------
+    SuitSchedule or ValveTable
+
+    Raises
+    ------
+    ValueError
+        From :func:`read_suit_csv` or :func:`read_valve_table`.
+    """
+    path = Path(path)
+    rows = _read_rows(path, "suit schedule")
+    first = rows[0][1][0].strip() if rows[0][1] else ""
+    if first == "gz":
+        return read_valve_table(path, bladders, rated_max_kPa)
+    return read_suit_csv(path, bladders, rated_max_kPa)
 
 
 def input_expressions(dae: CirculationDAE, profile: GProfile, suit: Any = "none",
@@ -678,9 +824,10 @@ def simulate(
     dae : CirculationDAE
     profile : GProfile
         G(t); the simulation starts at the profile's first knot.
-    suit : {"none", "standard"} or SuitSchedule
+    suit : {"none", "standard"} or SuitSchedule or ValveTable
         Bladder commands: none, the standard G-valve (1.5 psi/G from 1.5 G, at most
-        10 psi) or a schedule (commands in kPa: :class:`SuitSchedule`, :func:`read_suit_csv`).
+        10 psi), a schedule (commands in kPa: :class:`SuitSchedule`, :func:`read_suit_csv`)
+        or a valve table flown on ``profile`` (:class:`ValveTable`, :func:`read_valve_table`).
     pressure_breathing : bool
         Pressure breathing for G (mask pressure in mmHg, from the model file's suit
         section) on or off.
@@ -733,6 +880,8 @@ def simulate(
         raise ValueError(f"dt must be positive, got {dt}")
     if params is not None and p is not None:
         raise ValueError("give params (by name) or p (the whole vector), not both")
+    if isinstance(suit, ValveTable):  # a G-valve law, flown on this profile
+        suit = suit.schedule(profile, t0, t_end)
     if p is not None and x0 is None:
         p = np.asarray(p, dtype=float)
         if p.shape != dae.p_values.shape:

@@ -47,7 +47,7 @@ def test_suit_pressure_in_the_wrong_unit_gets_a_hint(tmp_path):
 
 def test_schedule_csv_with_kpa_numbers_under_psi_headers_is_refused(tmp_path):
     csv = tmp_path / "s.csv"
-    csv.write_text("t_s,suit_abdomen_psi\n0,0\n5,60\n")  # 60 kPa written as psi: 413.7 kPa
+    csv.write_text("t_s,suit_abdomen_cmd_psi\n0,0\n5,60\n")  # 60 kPa written as psi: 413.7 kPa
     with pytest.raises(ValueError, match="kPa numbers under a _psi header") as exc:
         read_suit_csv(csv, ("abdomen", "thigh", "calf"))
     assert "line 3" in str(exc.value)
@@ -143,7 +143,7 @@ def test_paths_in_a_problem_file_are_confined_to_its_folder(tmp_path, old, new, 
     text = GOR.read_text()
     if key == "schedule":
         text = re.sub(r'(?m)^schedule = .*$', 'schedule = "../outside.csv"', text)
-        (tmp_path.parent / "outside.csv").write_text("t_s,suit_abdomen_kPa\n0,0\n1,1\n")
+        (tmp_path.parent / "outside.csv").write_text("t_s,suit_abdomen_cmd_kPa\n0,0\n1,1\n")
     else:
         assert old in text
         text = text.replace(old, new, 1)
@@ -160,7 +160,7 @@ def test_an_error_never_echoes_the_files_contents(tmp_path):
     with pytest.raises(ValueError) as exc:
         read_suit_csv(secret)
     assert "root:x" not in str(exc.value) and "private" not in str(exc.value)
-    secret.write_text("t_s,suit_abdomen_kPa\n0,0\n1,hunter2\n")
+    secret.write_text("t_s,suit_abdomen_cmd_kPa\n0,0\n1,hunter2\n")
     with pytest.raises(ValueError) as exc:
         read_suit_csv(secret)
     assert "hunter2" not in str(exc.value) and "column 2" in str(exc.value)

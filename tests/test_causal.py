@@ -105,3 +105,19 @@ def test_valve_table_worse_than_the_valve_says_so(causal_and_free):
     msg = [m for m in causal.messages if "valve_table.csv" in m]
     assert len(msg) == 1
     assert f"{chk['min_margin_mmHg']:.2f}" in msg[0] and f"{std['min_margin_mmHg']:.2f}" in msg[0]
+
+
+def test_solve_printout_explains_a_negative_margin_within_the_tolerance(tmp_path, capsys):
+    """Issue 20, item 6: a re-simulated margin in [-0.5, 0) mmHg is accepted, and the
+    printout says so and why (the 30-interval causal ror-7g ends there: -0.30 mmHg)."""
+    import json
+
+    from antig.cli import main
+
+    assert main(["solve", "ror-7g", "--intervals", "30", "--out", str(tmp_path / "s")]) == 0
+    out = capsys.readouterr()
+    m = json.loads((tmp_path / "s" / "result.json").read_text())["constraint"]["min_margin_mmHg"]
+    assert -0.5 <= m < 0
+    assert "negative but within the 0.5-mmHg tolerance, and accepted" in out.out
+    # and the valve table's warning reaches stderr with both numbers
+    assert "valve_table.csv, flown as a G-valve law" in out.err

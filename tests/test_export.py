@@ -96,15 +96,24 @@ def test_schedule_csv_columns_and_units(solved):
         reader = csv.reader(fh)
         header = next(reader)
         data = np.array([[float(c) for c in r] for r in reader])
-    assert header == ["t_s", "gz", *[f"suit_{b}_kPa" for b in bl], *[f"suit_{b}_psi" for b in bl]]
+    assert header == ["t_s", "t_from_onset_s", "gz", *[f"suit_{b}_cmd_kPa" for b in bl],
+                      *[f"suit_{b}_cmd_psi" for b in bl]]
     n = len(bl)
     # psi = kPa / 6.894757; 10 significant digits written: 1e-8 relative, 1e-9 psi absolute
-    np.testing.assert_allclose(data[:, 2 + n:], data[:, 2:2 + n] / KPA_PER_PSI, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(data[:, 3 + n:], data[:, 3:3 + n] / KPA_PER_PSI, rtol=1e-8, atol=1e-9)
     # gz is the problem's profile at the grid times
-    g = res.problem.problem.profile(data[:, 0])
-    np.testing.assert_allclose(data[:, 1], g, rtol=1e-8, atol=1e-9)
+    prof = res.problem.problem.profile
+    g = prof(data[:, 0])
+    np.testing.assert_allclose(data[:, 2], g, rtol=1e-8, atol=1e-9)
     assert np.all(np.diff(data[:, 0]) > 0)
-    assert data[:, 2:].min() >= 0
+    assert data[:, 3:].min() >= 0
+    # the onset: the first time G exceeds its initial value by 0.1 G (docs/outputs.md); an
+    # independent search on a 1-us grid (the ror-7g onset at 6 G/s from 2 s, its corner
+    # smoothed over 25 ms, passes 1.1 G just before 2 s)
+    onset = data[0, 0] - data[0, 1]
+    np.testing.assert_allclose(data[:, 0] - data[:, 1], onset, atol=1e-9)
+    t = np.arange(0.0, 4.0, 1e-6)
+    assert onset == pytest.approx(t[np.argmax(prof(t) > float(prof(0.0)) + 0.1)], abs=2e-6)
 
 
 def test_valve_table_is_a_monotone_law_and_its_loss_is_measured(solved):
@@ -114,12 +123,44 @@ def test_valve_table_is_a_monotone_law_and_its_loss_is_measured(solved):
         reader = csv.reader(fh)
         header = next(reader)
         data = np.array([[float(c) for c in r] for r in reader])
-    assert header == ["gz", *[f"suit_{b}_kPa" for b in bl]]
+    assert header == ["gz", *[f"suit_{b}_cmd_kPa" for b in bl], *[f"suit_{b}_cmd_psi" for b in bl]]
     np.testing.assert_allclose(np.diff(data[:, 0]), 0.25, atol=1e-9)
     assert np.all(np.diff(data[:, 1:], axis=0) >= 0)
+    n = len(bl)
+    np.testing.assert_allclose(data[:, 1 + n:], data[:, 1:1 + n] / KPA_PER_PSI, rtol=1e-8, atol=1e-9)
     v = json.loads((out / "result.json").read_text())["valve_table"]
     assert v["file"] == "valve_table.csv"
     assert v["loss_mmHg"] == pytest.approx(res.min_margin_mmHg - v["min_margin_mmHg"], abs=1e-9)
+
+
+def test_simulate_with_the_valve_table_reproduces_its_check(solved, tmp_path):
+    """``antig simulate --suit valve_table.csv`` flies the table as a G-valve law on the
+    problem's profile: its minimum of the constrained signal equals the margin the solve
+    recorded for the table (result.json valve_table) to 0.1 mmHg (issue 20; the same
+    0.01-s knots, so they agree to the integrators' tolerance)."""
+    from antig.cli import main
+
+    res, out = solved
+    st = res.problem.settings
+    assert main(["simulate", str(PROBLEM), "--out", str(tmp_path / "vt"), "--suit", str(out / "valve_table.csv")]) == 0
+    with (tmp_path / "vt" / "trajectory.csv").open() as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        data = np.array([[float(c) for c in r] for r in reader])
+    t, y = data[:, header.index("t_s")], data[:, header.index(f"{st.signal}_mmHg")]
+    on = st.constraint.active(t)
+    v = json.loads((out / "result.json").read_text())["valve_table"]
+    assert (y[on] - st.min_mmHg).min() == pytest.approx(v["min_margin_mmHg"], abs=0.1)
+
+
+def test_old_column_names_still_read_with_a_warning(tmp_path):
+    from antig.simulate import read_suit_csv
+
+    p = tmp_path / "old.csv"
+    p.write_text("t_s,gz,suit_abdomen_kPa\n0,1,0\n5,7,20\n")
+    with pytest.warns(DeprecationWarning, match="suit_abdomen_kPa"):
+        s = read_suit_csv(p, ("abdomen", "thigh", "calf"))
+    assert float(s.bladders_kPa["abdomen"](2.5)) == pytest.approx(10.0, abs=1e-6)
 
 
 def test_out_dir_not_clobbered_without_force(solved, tmp_path, capsys):

@@ -45,7 +45,7 @@ def test_schedule_round_trip(ror, tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "optimal" and result["constraint"]["signal"] == "p_eye"
     assert (out / "solution.png").stat().st_size > 1000
-    assert (out / "valve_table.csv").read_text().startswith("gz,suit_abdomen_kPa")
+    assert (out / "valve_table.csv").read_text().startswith("gz,suit_abdomen_cmd_kPa")
     # the CLI re-simulation with the exported schedule gives the solver's margin
     sim_out = tmp_path / "sim"
     rc = main(["simulate", str(out / "simulate.toml"), "--suit", str(out / "schedule.csv"), "--out", str(sim_out)])

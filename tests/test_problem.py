@@ -192,7 +192,7 @@ def test_bad_model_file_names_model_file_and_key(tmp_path):
 
 
 def test_bad_suit_csv_in_problem(tmp_path):
-    (tmp_path / "s.csv").write_text("t_s,suit_chest_kPa\n0,0\n1,1\n")
+    (tmp_path / "s.csv").write_text("t_s,suit_chest_cmd_kPa\n0,0\n1,1\n")
     path = _variant(tmp_path, 'schedule = "standard"', 'schedule = "s.csv"')
     with pytest.raises(ProblemFileError) as exc:
         load_problem(path)
@@ -200,7 +200,7 @@ def test_bad_suit_csv_in_problem(tmp_path):
 
 
 def test_suit_csv_relative_to_problem_file(tmp_path):
-    (tmp_path / "s.csv").write_text("t_s,suit_thigh_kPa\n0,0\n5,10\n")
+    (tmp_path / "s.csv").write_text("t_s,suit_thigh_cmd_kPa\n0,0\n5,10\n")
     path = _variant(tmp_path, 'schedule = "standard"', 'schedule = "s.csv"')
     prob = load_problem(path)
     assert set(prob.suit.bladders_kPa) == {"thigh"}
@@ -299,7 +299,7 @@ def test_cli_suit_csv(cli_ror, tmp_path):
     res, _ = cli_ror
     assert res.returncode == 0, res.stderr
     sched = tmp_path / "schedule.csv"
-    sched.write_text("t_s,suit_abdomen_kPa,suit_thigh_kPa,suit_calf_kPa\n0,0,0,0\n2,0,0,0\n3,15,25,35\n30,15,25,35\n")
+    sched.write_text("t_s,suit_abdomen_cmd_kPa,suit_thigh_cmd_kPa,suit_calf_cmd_kPa\n0,0,0,0\n2,0,0,0\n3,15,25,35\n30,15,25,35\n")
     res2 = run_cli("simulate", "problems/ror-7g.toml", "--out", str(tmp_path / "csv"), "--suit", str(sched))
     assert res2.returncode == 0, res2.stderr
     header, rows = _read_trajectory(tmp_path / "csv" / "trajectory.csv")

@@ -64,7 +64,7 @@ def test_save_and_load_result_round_trip(sim, opt, tmp_path):
     ob = antig.load_result(tmp_path / "opt")
     assert ob.kind == "optimization" and ob.record["status"] == "optimal"
     assert ob.record["effort_kPa2_s"] == pytest.approx(opt.effort_kPa2_s, rel=1e-9)
-    assert "suit_abdomen_kPa" in ob.schedule
+    assert "suit_abdomen_cmd_kPa" in ob.schedule and "t_from_onset_s" in ob.schedule
 
 
 def test_load_result_refuses_a_folder_that_is_not_antigs(tmp_path):

@@ -192,7 +192,7 @@ def _write(path, text):
     return path
 
 
-RAMP_CSV = """t_s,suit_abdomen_kPa,suit_thigh_kPa,suit_calf_kPa
+RAMP_CSV = """t_s,suit_abdomen_cmd_kPa,suit_thigh_cmd_kPa,suit_calf_cmd_kPa
 0,0,0,0
 2,0,0,0
 4,20,30,40
@@ -230,10 +230,10 @@ def test_suit_csv_roundtrip_and_simulation(tmp_path, dae, spec):
 def test_suit_csv_export_format_gz_and_psi(tmp_path, spec):
     """The format antig solve writes: t_s, gz, kPa columns, then the same in psi."""
     # 1 psi = 6.894757 kPa (NIST SP 811, 6.894757e3 Pa), typed here independently of units.py
-    text = ("t_s,gz,suit_abdomen_kPa,suit_thigh_kPa,suit_abdomen_psi,suit_thigh_psi\n"
+    text = ("t_s,gz,suit_abdomen_cmd_kPa,suit_thigh_cmd_kPa,suit_abdomen_cmd_psi,suit_thigh_cmd_psi\n"
             "0,1,0,0,0,0\n10,7,34.473785,20.684271,5,3\n30,7,34.473785,20.684271,5,3\n")
     a = read_suit_csv(_write(tmp_path / "both.csv", text), tuple(spec.suit.bladders))
-    psi_only = ("t_s,suit_abdomen_psi,suit_thigh_psi\n0,0,0\n10,5,3\n30,5,3\n")
+    psi_only = ("t_s,suit_abdomen_cmd_psi,suit_thigh_cmd_psi\n0,0,0\n10,5,3\n30,5,3\n")
     b = read_suit_csv(_write(tmp_path / "psi.csv", psi_only), tuple(spec.suit.bladders))
     kpa_per_psi = 6.894757
     for sched in (a, b):
@@ -245,7 +245,7 @@ def test_suit_csv_export_format_gz_and_psi(tmp_path, spec):
 
 
 def test_zero_schedule_equals_no_suit(tmp_path, dae, spec):
-    path = _write(tmp_path / "zero.csv", "t_s,suit_abdomen_kPa,suit_thigh_kPa\n0,0,0\n30,0,0\n")
+    path = _write(tmp_path / "zero.csv", "t_s,suit_abdomen_cmd_kPa,suit_thigh_cmd_kPa\n0,0,0\n30,0,0\n")
     sched = read_suit_csv(path, tuple(spec.suit.bladders))
     prof = profiles.rapid_onset(5.0, hold_s=5.0)
     a = simulate(dae, prof, suit=sched, dt=0.1)
@@ -258,15 +258,15 @@ def test_zero_schedule_equals_no_suit(tmp_path, dae, spec):
 BAD_CSVS = {
     "bad header": ("time,suit_abdomen_kPa\n0,0\n1,1\n", 1),
     "column not suit_*_kPa": ("t_s,abdomen_psi\n0,0\n1,1\n", 1),
-    "unknown bladder": ("t_s,suit_chest_kPa\n0,0\n1,1\n", 1),
-    "non-increasing time": ("t_s,suit_thigh_kPa\n0,0\n2,1\n2,3\n", 4),
-    "decreasing time": ("t_s,suit_thigh_kPa\n0,0\n2,1\n1,3\n", 4),
-    "negative pressure": ("t_s,suit_thigh_kPa\n0,0\n1,-2\n2,3\n", 3),
-    "non-numeric cell": ("t_s,suit_thigh_kPa\n0,0\n1,abc\n", 3),
-    "ragged row": ("t_s,suit_thigh_kPa\n0,0\n1,2,3\n", 3),
-    "kPa and psi disagree": ("t_s,gz,suit_thigh_kPa,suit_thigh_psi\n0,1,0,0\n1,2,6.894757,1.1\n", 3),
-    "gz not first": ("t_s,suit_thigh_kPa,gz\n0,0,1\n1,1,2\n", 1),
-    "duplicate column": ("t_s,suit_thigh_kPa,suit_thigh_kPa\n0,0,0\n1,1,1\n", 1),
+    "unknown bladder": ("t_s,suit_chest_cmd_kPa\n0,0\n1,1\n", 1),
+    "non-increasing time": ("t_s,suit_thigh_cmd_kPa\n0,0\n2,1\n2,3\n", 4),
+    "decreasing time": ("t_s,suit_thigh_cmd_kPa\n0,0\n2,1\n1,3\n", 4),
+    "negative pressure": ("t_s,suit_thigh_cmd_kPa\n0,0\n1,-2\n2,3\n", 3),
+    "non-numeric cell": ("t_s,suit_thigh_cmd_kPa\n0,0\n1,abc\n", 3),
+    "ragged row": ("t_s,suit_thigh_cmd_kPa\n0,0\n1,2,3\n", 3),
+    "kPa and psi disagree": ("t_s,gz,suit_thigh_cmd_kPa,suit_thigh_cmd_psi\n0,1,0,0\n1,2,6.894757,1.1\n", 3),
+    "gz not first": ("t_s,suit_thigh_cmd_kPa,gz\n0,0,1\n1,1,2\n", 1),
+    "duplicate column": ("t_s,suit_thigh_cmd_kPa,suit_thigh_cmd_kPa\n0,0,0\n1,1,1\n", 1),
 }
 
 

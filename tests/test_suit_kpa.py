@@ -103,7 +103,7 @@ def test_deprecated_mmhg_name_warns_and_gives_mmhg(run7, spec):
 # ------------------------------------------------------------------------ SuitSchedule
 def test_suit_schedule_is_in_kpa_and_simulates_as_the_csv(tmp_path, dae, spec):
     path = tmp_path / "s.csv"
-    path.write_text("t_s,suit_abdomen_kPa,suit_thigh_kPa\n0,0,0\n2,0,0\n4,20,30\n40,20,30\n")
+    path.write_text("t_s,suit_abdomen_cmd_kPa,suit_thigh_cmd_kPa\n0,0,0\n2,0,0\n4,20,30\n40,20,30\n")
     from_csv = read_suit_csv(path, tuple(spec.suit.bladders))
     t = np.array([0.0, 2.0, 4.0, 40.0])
     by_hand = SuitSchedule(bladders_kPa={"abdomen": profiles.GProfile(t, [0, 0, 20, 20], smooth_s=0.025),

@@ -257,10 +257,14 @@ def write_result(res: OptimizationResult, out_dir, force: bool = True) -> dict[s
     bl = list(prob.model.suit.bladders)
     files = {}
     sched = out / "schedule.csv"
-    gz = np.asarray(flown_profile(res)(res.t_knots), dtype=float)
+    prof = flown_profile(res)
+    gz = np.asarray(prof(res.t_knots), dtype=float)
+    onset = prof.onset()
     kpa = [np.asarray(res.commands_kPa[b], dtype=float) for b in bl]
-    write_csv(sched, ["t_s", "gz", *[f"suit_{b}_kPa" for b in bl], *[f"suit_{b}_psi" for b in bl]],
-                np.column_stack([res.t_knots, gz, *kpa, *[units.convert(k, "kPa", "psi") for k in kpa]]))
+    t_on = res.t_knots - (onset if onset is not None else np.nan)
+    write_csv(sched, ["t_s", "t_from_onset_s", "gz", *[f"suit_{b}_cmd_kPa" for b in bl],
+                      *[f"suit_{b}_cmd_psi" for b in bl]],
+              np.column_stack([res.t_knots, t_on, gz, *kpa, *[units.convert(k, "kPa", "psi") for k in kpa]]))
     files["schedule"] = sched
     valve = None
     if res.valve_law is not None:  # the analysis of antig.ocp.valve_law (antig.solve makes it)

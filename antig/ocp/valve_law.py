@@ -7,9 +7,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..simulate import simulate
+from .. import units
+from ..simulate import ValveTable, simulate
 from .constraint import margin
-from .schedule import optimal_profile, schedule_from_knots
+from .schedule import optimal_profile
 from .stage import effort_of
 
 if TYPE_CHECKING:  # annotations only
@@ -49,7 +50,8 @@ def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str
     Returns
     -------
     header : list of str
-        ``gz`` then ``suit_<bladder>_kPa`` for every bladder of the model.
+        ``gz``, then ``suit_<bladder>_cmd_kPa`` for every bladder of the model, then the
+        same in psi (``suit_<bladder>_cmd_psi``).
     rows : numpy.ndarray
         One row per G of the grid (step ``step_g``, from the first multiple of the step
         at or above the starting G to the peak G), pressures in kPa, non-decreasing in G.
@@ -63,7 +65,8 @@ def valve_table(res: OptimizationResult, step_g: float = 0.25) -> tuple[list[str
     bl = list(res.commands_kPa)
     idx = np.minimum(np.searchsorted(g_on, grid - 1e-12), len(t_on) - 1)
     cols = [np.maximum.accumulate(np.interp(t_on[idx], res.t_knots, res.commands_kPa[b])) for b in bl]
-    return ["gz", *[f"suit_{b}_kPa" for b in bl]], np.column_stack([grid, *cols])
+    return (["gz", *[f"suit_{b}_cmd_kPa" for b in bl], *[f"suit_{b}_cmd_psi" for b in bl]],
+            np.column_stack([grid, *cols, *[units.convert(c, "kPa", "psi") for c in cols]]))
 
 
 #: margins closer than this count as equal when the table is compared with the valve, mmHg
@@ -96,10 +99,12 @@ def valve_table_check(res: OptimizationResult, header, rows) -> dict:
     t = res.resim.t
     prof = flown_profile(res)
     g = np.asarray(prof(t), dtype=float)
-    cmds = {h[len("suit_"):-len("_kPa")]: np.interp(g, rows[:, 0], rows[:, j], left=0.0)
-            for j, h in enumerate(header) if j > 0}
-    # the knots of the law in time: every re-simulation step (0.01 s) is fine enough
-    sched = schedule_from_knots(t, cmds, source="valve table")
+    table = ValveTable(rows[:, 0], {h[len("suit_"):-len("_cmd_kPa")]: rows[:, j]
+                                    for j, h in enumerate(header) if j > 0 and h.endswith("_cmd_kPa")}, "valve table")
+    # the knots of the law in time: every re-simulation step (0.01 s) is fine enough; the
+    # same flight as antig simulate --suit valve_table.csv (antig.simulate.ValveTable)
+    sched = table.schedule(prof, float(t[0]), float(t[-1]), float(t[1] - t[0]))
+    cmds = {b: np.interp(g, table.gz, c, left=0.0) for b, c in table.commands_kPa.items()}
     r = simulate(res.resim.dae, prof, suit=sched,
                  pressure_breathing=prob.pressure_breathing, t_end=float(t[-1]), dt=float(t[1] - t[0]))
     m, tm = margin(r, st)

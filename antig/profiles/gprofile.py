@@ -164,6 +164,35 @@ class GProfile:
         """
         return float(np.max(self._g))
 
+    def onset(self, rise_g: float = 0.1) -> float | None:
+        """The G onset: the first time G exceeds its initial value by ``rise_g``, s.
+
+        The time base of exported schedules' ``t_from_onset_s`` (docs/outputs.md).
+
+        Parameters
+        ----------
+        rise_g : float
+            The rise that marks the onset, G (default 0.1 G).
+
+        Returns
+        -------
+        float or None
+            The time, s (Brent's method to 1e-9 s after a 1-ms scan), or None when G
+            never rises that far above its initial value.
+        """
+        from scipy.optimize import brentq
+
+        t0, t1 = self.start, self.duration
+        level = float(self(t0)) + rise_g
+        t = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / 1e-3)) + 1))
+        above = np.flatnonzero(self._numpy_value(t) > level)
+        if above.size == 0:
+            return None
+        k = int(above[0])
+        if k == 0:
+            return float(t0)
+        return float(brentq(lambda s: float(self(s)) - level, t[k - 1], t[k], xtol=1e-9))
+
     # ----------------------------------------------------------------- evaluation
     def __call__(self, t):
         """G at time(s) ``t`` (s): float -> float, array -> array, casadi -> casadi."""
