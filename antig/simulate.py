@@ -51,6 +51,9 @@ __all__ = [
     "column_name",
 ]
 
+#: the symptom indicator outputs, in the order they come on a gradual onset
+SYMPTOMS = ("pll", "blackout", "gloc")
+
 #: Column suffix of each output unit in trajectory files.
 _UNIT_TAGS = {
     "mmHg": "mmHg",
@@ -647,23 +650,27 @@ class SimulationResult:
         return out
 
     def summary(self) -> dict[str, float]:
-        """Scalar summary: minima of head-level pressures, heart-rate and output extremes.
+        """Scalar summary: minima of head-level pressures, heart-rate and output extremes,
+        eye-level systolic pressure against the intraocular pressure and the symptoms.
 
         Returns
         -------
-        dict of str to float
+        dict of str to float, str or None
             ``min_p_eye_mmHg`` and ``t_min_p_eye_s``, ``min_p_brain_mmHg``,
             ``min_p_arch_mmHg``, ``min_co_L_per_min`` and ``rest_co_L_per_min`` (all of
             :meth:`beat_average`), ``max_hr_per_min``, ``max_gz`` (G),
             ``max_leg_pooling_mL`` (largest rise of the thigh and calf venous volume) and
             ``blood_volume_drift_rel`` (largest relative change of the circulating
-            volume, dimensionless).
+            volume, dimensionless); with a head model also ``min_p_eye_sys_mmHg``,
+            ``t_min_p_eye_sys_s``, ``iop_mmHg``, ``time_p_eye_sys_below_iop_s`` and, per
+            symptom of :data:`SYMPTOMS`, ``t_<symptom>_s`` and ``g_at_<symptom>`` (None when
+            not reached), ``first_symptom`` and ``g_at_first_symptom``.
         """
         p_eye = self.beat_average("p_eye")
         p_brain = self.beat_average("p_brain")
         k = int(np.argmin(p_eye))
         co = self.beat_average("co")
-        return {
+        return {**{
             "min_p_eye_mmHg": float(p_eye[k]),
             "t_min_p_eye_s": float(self.t[k]),
             "min_p_brain_mmHg": float(p_brain.min()),
@@ -677,7 +684,36 @@ class SimulationResult:
                 np.abs(self.outputs["circulating_volume"] - self.outputs["circulating_volume"][0]).max()
                 / self.outputs["circulating_volume"][0]
             ),
-        }
+        }, **self._vision_and_symptoms()}
+
+    def _vision_and_symptoms(self) -> dict:
+        """Eye-level systolic pressure against the intraocular pressure, and the symptoms'
+        onsets (first sample with the indicator on; the G there): what a physiologist reads
+        off a gradual onset."""
+        out: dict = {}
+        gz, t = self.outputs["gz"], self.t
+        if "p_eye_sys" in self.outputs:
+            y = np.asarray(self.outputs["p_eye_sys"], dtype=float)
+            k = int(np.argmin(y))
+            out.update({"min_p_eye_sys_mmHg": float(y[k]), "t_min_p_eye_sys_s": float(t[k])})
+            if "iop" in self.outputs:
+                iop = float(self.outputs["iop"][0])
+                dt = np.diff(t)
+                below = (y[:-1] < iop) & (y[1:] < iop)  # whole grid steps below
+                out.update({"iop_mmHg": iop, "time_p_eye_sys_below_iop_s": float(dt[below].sum())})
+        first, t_first = None, np.inf
+        for s in SYMPTOMS:
+            if s not in self.outputs:
+                continue
+            on = np.flatnonzero(np.asarray(self.outputs[s]) >= 0.5)
+            t_s, g_s = (float(t[on[0]]), float(gz[on[0]])) if on.size else (None, None)
+            out.update({f"t_{s}_s": t_s, f"g_at_{s}": g_s})
+            if t_s is not None and t_s < t_first:
+                first, t_first = s, t_s
+        if any(s in self.outputs for s in SYMPTOMS):
+            out.update({"first_symptom": first,
+                        "g_at_first_symptom": None if first is None else out[f"g_at_{first}"]})
+        return out
 
     def _leg_pooling(self) -> float:
         """Largest increase (mL) of the summed venous volume of thigh and calf compartments."""

@@ -22,6 +22,15 @@ from antig.simulate import input_expressions
 __all__ = ["opti_solve", "scipy_slsqp"]
 
 
+def _causal_held(prob, st, dae, t_knots) -> np.ndarray:
+    """The knots held at the ready pressure by the causal condition (antig.ocp.causal: the
+    problem's definition, on this baseline's own grid)."""
+    from antig.ocp.causal import held_knots
+
+    g_open = dae.spec.suit.valve_start if st.opening_g is None else st.opening_g
+    return held_knots(prob.profile, t_knots, g_open)
+
+
 def _fixed_inputs(dae, prob, st):
     """u(t) with the suit commands zero, as a CasADi Function of t."""
     return ca.Function("u_fixed", [dae.t], [input_expressions(dae, prob.profile, "none", st.pressure_breathing)])
@@ -52,6 +61,10 @@ def opti_solve(dae, prob, st, t0, t_end, N, x_of_t, z_of_t, u_of_t, cpu_cap_s: f
     opti = ca.Opti()
     U = opti.variable(N + 1)  # command / 10 kPa at the interval ends
     opti.subject_to(opti.bounded(0, U, st.max_kPa / 10.0))
+    if st.causal:  # the same problem as antig's: no command while G is below the opening G
+        held = _causal_held(prob, st, dae, t0 + h * np.arange(N + 1))
+        if held.any():
+            opti.subject_to(U[np.flatnonzero(held).tolist()] <= st.ready_kPa / 10.0)
     rmax = st.rate_limit_kPa_per_s * h
     opti.subject_to(opti.bounded(-1, (U[1:] - U[:-1]) * 10.0 / rmax, 1))
     Xk = opti.variable(nx)
@@ -245,12 +258,19 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
     i_cmd = dae.index("u", f"suit_cmd_{list(dae.spec.suit.bladders)[0]}")
     mid = 0.5 * (grid[:-1] + grid[1:])
     c0 = np.clip(np.array(fstd.map(M)(mid))[i_cmd] / kpa_to_mmhg, 0, st.max_kPa)
+    bounds = [(0.0, st.max_kPa)] * M
+    if st.causal:  # a piecewise-constant step that sees G below the opening G stays at ready
+        g_open = dae.spec.suit.valve_start if st.opening_g is None else st.opening_g
+        frac = np.linspace(0.0, 1.0, 33)
+        below = [(prob.profile(grid[i] + frac * (grid[i + 1] - grid[i])) < g_open).any() for i in range(M)]
+        bounds = [(0.0, st.ready_kPa) if below[i] else b for i, b in enumerate(bounds)]
+        c0 = np.minimum(c0, [b[1] for b in bounds])
     setup_s = time.process_time() - started
     status = "converged"
     message = ""
     try:
         res = minimize(lambda cv: simulate_schedule(cv)["effort"] / J_ref, c0, method="SLSQP",
-                       bounds=[(0.0, st.max_kPa)] * M,
+                       bounds=bounds,
                        constraints=[{"type": "ineq", "fun": lambda cv: simulate_schedule(cv)["con"]}],
                        callback=callback, options={"maxiter": 1000, "ftol": 1e-8})
         message = str(res.message)

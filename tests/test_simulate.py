@@ -362,3 +362,27 @@ def test_simulate_rejects_bad_arguments(dae):
         simulate(dae, prof, dt=0.0)
     with pytest.raises(ValueError, match="suit"):
         simulate(dae, prof, suit="pneumatic")
+
+
+def test_summary_reads_the_symptoms_of_a_gradual_onset():
+    """summary.json's symptom keys (issue 20, item 6) against the indicator outputs read
+    directly: the first sample with each indicator on and G there; the time with eye-level
+    systolic pressure below the intraocular pressure from the outputs on the grid."""
+    from antig.model import load_model
+    from antig.model.dae import build_dae
+
+    d = build_dae(load_model("reference-adult"))
+    r = simulate(d, profiles.GProfile([0.0, 2.0, 82.0], [1.0, 1.0, 9.0]), t_end=82.0, dt=0.05)
+    s = r.summary()
+    for name in ("pll", "blackout", "gloc"):
+        k = int(np.argmax(r[name] > 0.5))
+        assert r[name][k] > 0.5 and s[f"t_{name}_s"] == r.t[k] and s[f"g_at_{name}"] == r["gz"][k]
+    assert s["first_symptom"] == "pll" and s["g_at_first_symptom"] == s["g_at_pll"]
+    assert s["g_at_pll"] < s["g_at_blackout"] < s["g_at_gloc"]
+    y, iop = r["p_eye_sys"], float(r["iop"][0])
+    assert s["iop_mmHg"] == iop and s["min_p_eye_sys_mmHg"] == y.min()
+    below = (y[:-1] < iop) & (y[1:] < iop)
+    assert s["time_p_eye_sys_below_iop_s"] == pytest.approx(0.05 * below.sum(), abs=1e-9)
+    # no symptom at 1 G
+    calm = simulate(d, profiles.GProfile([0.0, 10.0], [1.0, 1.0]), t_end=10.0, dt=0.5).summary()
+    assert calm["first_symptom"] is None and calm["t_pll_s"] is None and calm["time_p_eye_sys_below_iop_s"] == 0.0
