@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from antig.cli import main
+from antig.ocp.settings import load_optimization_problem
 from antig.sensitivity.optimal import check_by_resolves, optimal_sensitivity
 
 pytestmark = pytest.mark.slow
@@ -48,7 +49,10 @@ def ror():
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(so, "SENSITIVITY_TOL", 1e-12)
-        sens = optimal_sensitivity("ror-7g", params="walls.arteries.A,walls.veins.B", intervals=20,
+        # not causal: on 20 intervals the causal ror-7g is infeasible (30 are needed), and
+        # this checks the KKT machinery against re-solves on the formulation it was sized for
+        op = load_optimization_problem("ror-7g", 20, overrides={"suit.causal": False})
+        sens = optimal_sensitivity(op, params="walls.arteries.A,walls.veins.B", intervals=20,
                                    fixed_schedule_margin=True)
         return sens, check_by_resolves(sens, rel_step=3e-3, band=None)
 
@@ -86,7 +90,10 @@ def three():
     a 20-interval grid: IPOPT meets NaN wall-law evaluations and stops)."""
     from antig.ocp.settings import load_optimization_problem
 
-    op = load_optimization_problem("ror-7g", 20, overrides={"suit.bladders": "separate"})
+    # not causal: with the commands held at 0 below 1.5 G the KKT system of this 20-interval
+    # optimum fails the constraint-independence check (veins A; issue 24, degenerate active
+    # sets), and on the causal ror-7g coarse grids are infeasible
+    op = load_optimization_problem("ror-7g", 20, overrides={"suit.bladders": "separate", "suit.causal": False})
     sens = optimal_sensitivity(op, params="walls.veins.A,walls.arteries.B", intervals=20,
                                fixed_schedule_margin=False)
     # step 1e-3, not 3e-4: two calf commands sit on their lower bound 0, where an
@@ -108,7 +115,8 @@ def test_three_bladders_post_optimal_matches_resolves(three):
 
 def test_cli_sensitivity_writes_outputs(tmp_path, capsys):
     out = tmp_path / "s"
-    code = main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "12", "--out", str(out)])
+    # 30 intervals: coarser grids of the causal ror-7g are infeasible
+    code = main(["sensitivity", "ror-7g", "--params", "walls.veins.B", "--intervals", "30", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     rec = json.loads((out / "sensitivity.json").read_text())
     p = rec["parameters"]["walls.veins.B"]

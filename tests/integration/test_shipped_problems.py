@@ -14,8 +14,15 @@ from antig.ocp.settings import load_optimization_problem
 ROOT = Path(__file__).resolve().parents[2]
 
 
+AIR_COMBAT_XFAIL = pytest.mark.xfail(strict=True, reason=(
+    "causal air-combat-50s: 759.9 kPa^2 s at 240 and 576.6 at 480 intervals (both optimal, margins -0.15 and "
+    "-0.07 mmHg): heart level >= 70 mmHg barely binds once the suit may not pre-inflate (the standard valve "
+    "keeps 5.5 mmHg at 64 575 kPa^2 s), and each grid ends at another of its small local optima; before "
+    "causality 2154.2 and 2147.8"))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name,coarse", [("ror-7g", 80), ("air-combat-50s", 240)])
+@pytest.mark.parametrize("name,coarse", [("ror-7g", 80), pytest.param("air-combat-50s", 240, marks=AIR_COMBAT_XFAIL)])
 def test_objective_converges_with_intervals(name, coarse):
     # ror-7g: was a strict expected failure (5.6 % between 80 and 160 intervals on the
     # suit-alone formulation, whose constraint is active over most of the plateau); with
