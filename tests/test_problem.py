@@ -65,7 +65,9 @@ def test_shipped_problem_simulates(path, daes):
         assert v.shape == r.t.shape, name
         assert np.all(np.isfinite(v)), name
     s = r.summary()
-    assert all(math.isfinite(v) for v in s.values()), s
+    # numbers finite; the symptom keys are None where a symptom is not reached (docs/outputs.md)
+    assert all(math.isfinite(v) for v in s.values() if isinstance(v, float)), s
+    assert all(v is None or isinstance(v, (float, str)) for v in s.values()), s
     # the run follows the problem's profile (max G to 1e-6 G: smoothing is far below that
     # on a plateau and the grid hits the plateaus of the shipped profiles)
     assert s["max_gz"] == pytest.approx(float(np.max(prob.profile(r.t))), abs=1e-6)
