@@ -395,6 +395,21 @@ class ValveTable:
     commands_kPa: Mapping[str, np.ndarray]
     source: str = ""
 
+    def commands(self, gz) -> dict[str, np.ndarray]:
+        """The law's command of each bladder at G ``gz``, kPa.
+
+        Parameters
+        ----------
+        gz : array_like
+            G.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        g = np.asarray(gz, dtype=float)
+        return {b: np.interp(g, self.gz, c, left=0.0) for b, c in self.commands_kPa.items()}
+
     def schedule(self, profile: GProfile, t0: float, t_end: float, dt: float = 0.01) -> SuitSchedule:
         """The law flown on ``profile``: a time schedule with knots every ``dt`` s.
 
@@ -415,9 +430,7 @@ class ValveTable:
         t = t0 + dt * np.arange(n + 1)
         if t[-1] < t_end - 1e-9:
             t = np.append(t, t_end)
-        g = np.asarray(profile(t), dtype=float)
-        cmds = {b: np.interp(g, self.gz, c, left=0.0) for b, c in self.commands_kPa.items()}
-        return SuitSchedule.from_knots(t, cmds, f"valve table {self.source}")
+        return SuitSchedule.from_knots(t, self.commands(profile(t)), f"valve table {self.source}")
 
 
 def read_valve_table(path: str | Path, bladders: tuple[str, ...] | None = None,

@@ -27,8 +27,7 @@ def _causal_held(prob, st, dae, t_knots) -> np.ndarray:
     problem's definition, on this baseline's own grid)."""
     from antig.ocp.causal import held_knots
 
-    g_open = dae.spec.suit.valve_start if st.opening_g is None else st.opening_g
-    return held_knots(prob.profile, t_knots, g_open)
+    return held_knots(prob.profile, t_knots, st.causal_opening_g(dae.spec.suit))
 
 
 def _fixed_inputs(dae, prob, st):
@@ -260,7 +259,7 @@ def scipy_slsqp(dae, prob, st, t0, t_end, M, cap_s, target=None, rtol=1e-8) -> d
     c0 = np.clip(np.array(fstd.map(M)(mid))[i_cmd] / kpa_to_mmhg, 0, st.max_kPa)
     bounds = [(0.0, st.max_kPa)] * M
     if st.causal:  # a piecewise-constant step that sees G below the opening G stays at ready
-        g_open = dae.spec.suit.valve_start if st.opening_g is None else st.opening_g
+        g_open = st.causal_opening_g(dae.spec.suit)
         frac = np.linspace(0.0, 1.0, 33)
         below = [(prob.profile(grid[i] + frac * (grid[i + 1] - grid[i])) < g_open).any() for i in range(M)]
         bounds = [(0.0, st.ready_kPa) if below[i] else b for i, b in enumerate(bounds)]

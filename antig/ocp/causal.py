@@ -13,7 +13,6 @@ they are conservative by at most one interval.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = ["READY_MAX_KPA", "crossing_times", "held_knots", "causal_upper_bounds"]
 
@@ -43,16 +42,10 @@ def crossing_times(profile, opening_g: float, t0: float, t_end: float) -> list[f
     Returns
     -------
     list of float
-        Increasing times, s (a scan at :data:`SCAN_DT_S`, each sign change refined by
-        Brent's method to 1e-12 s).
+        Increasing times, s (:meth:`antig.profiles.GProfile.crossings`, scanned at
+        :data:`SCAN_DT_S`).
     """
-    n = max(2, int(np.ceil((t_end - t0) / SCAN_DT_S)) + 1)
-    t = np.linspace(t0, t_end, n)
-    d = np.asarray(profile(t), dtype=float) - opening_g
-    out = []
-    for k in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
-        out.append(float(brentq(lambda s: float(profile(s)) - opening_g, t[k], t[k + 1], xtol=1e-12)))
-    return out
+    return profile.crossings(opening_g, t0, t_end, SCAN_DT_S)
 
 
 def held_knots(profile, t_knots, opening_g: float) -> np.ndarray:

@@ -213,4 +213,4 @@ def opening_g(settings: OCPSettings, dae: CirculationDAE) -> float:
     float
         G.
     """
-    return float(dae.spec.suit.valve_start if settings.opening_g is None else settings.opening_g)
+    return settings.causal_opening_g(dae.spec.suit)

@@ -185,8 +185,7 @@ def result_record(res: OptimizationResult, valve: dict | None = None) -> dict:
         "bladders": {"mode": st.bladders, "names": list(prob.model.suit.bladders),
                      "max_kPa": st.max_kPa, "rate_limit_kPa_per_s": st.rate_limit_kPa_per_s,
                      "causal": st.causal,
-                     "opening_g": (prob.model.suit.valve_start if st.opening_g is None else st.opening_g)
-                     if st.causal else None,
+                     "opening_g": st.causal_opening_g(prob.model.suit) if st.causal else None,
                      "ready_kPa": st.ready_kPa if st.causal else None},
         "baselines": {k: {f: v.get(f) for f in RESULT_FIELDS["baselines.none"]} for k, v in res.baselines.items()},
         "valve_table": valve,

@@ -153,6 +153,22 @@ class OCPSettings:
     opening_g: float | None = None
     ready_kPa: float = 0.0
 
+    def causal_opening_g(self, suit) -> float:
+        """The opening G of the causal condition: ``opening_g``, or the standard valve's
+        start of the model's suit.
+
+        Parameters
+        ----------
+        suit : antig.model.spec.Suit
+            The model's suit.
+
+        Returns
+        -------
+        float
+            G.
+        """
+        return float(suit.valve_start if self.opening_g is None else self.opening_g)
+
     @property
     def constraint(self) -> PathConstraint:
         """The path constraint of these settings (signal, threshold and window)."""

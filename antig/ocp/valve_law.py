@@ -104,7 +104,7 @@ def valve_table_check(res: OptimizationResult, header, rows) -> dict:
     # the knots of the law in time: every re-simulation step (0.01 s) is fine enough; the
     # same flight as antig simulate --suit valve_table.csv (antig.simulate.ValveTable)
     sched = table.schedule(prof, float(t[0]), float(t[-1]), float(t[1] - t[0]))
-    cmds = {b: np.interp(g, table.gz, c, left=0.0) for b, c in table.commands_kPa.items()}
+    cmds = table.commands(g)
     r = simulate(res.resim.dae, prof, suit=sched,
                  pressure_breathing=prob.pressure_breathing, t_end=float(t[-1]), dt=float(t[1] - t[0]))
     m, tm = margin(r, st)

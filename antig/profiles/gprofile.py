@@ -164,6 +164,34 @@ class GProfile:
         """
         return float(np.max(self._g))
 
+    def crossings(self, level: float, t0: float | None = None, t1: float | None = None,
+                  scan_dt: float = 1e-3) -> list[float]:
+        """The times in (t0, t1) at which G(t) crosses ``level``, either way.
+
+        Parameters
+        ----------
+        level : float
+            G.
+        t0, t1 : float, optional
+            The window, s (default the profile's first and last knot).
+        scan_dt : float
+            Step of the scan for sign changes, s (the smoothed corners are ~0.05 s wide);
+            each is refined by Brent's method to 1e-12 s.
+
+        Returns
+        -------
+        list of float
+            Increasing times, s.
+        """
+        from scipy.optimize import brentq
+
+        t0 = self.start if t0 is None else float(t0)
+        t1 = self.duration if t1 is None else float(t1)
+        t = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / scan_dt)) + 1))
+        d = self._numpy_value(t) - level
+        return [float(brentq(lambda s: float(self(s)) - level, t[k], t[k + 1], xtol=1e-12))
+                for k in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)]
+
     def onset(self, rise_g: float = 0.1) -> float | None:
         """The G onset: the first time G exceeds its initial value by ``rise_g``, s.
 
@@ -177,21 +205,11 @@ class GProfile:
         Returns
         -------
         float or None
-            The time, s (Brent's method to 1e-9 s after a 1-ms scan), or None when G
+            The first upward crossing of that level (:meth:`crossings`), or None when G
             never rises that far above its initial value.
         """
-        from scipy.optimize import brentq
-
-        t0, t1 = self.start, self.duration
-        level = float(self(t0)) + rise_g
-        t = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / 1e-3)) + 1))
-        above = np.flatnonzero(self._numpy_value(t) > level)
-        if above.size == 0:
-            return None
-        k = int(above[0])
-        if k == 0:
-            return float(t0)
-        return float(brentq(lambda s: float(self(s)) - level, t[k - 1], t[k], xtol=1e-9))
+        level = float(self(self.start)) + rise_g
+        return next((t for t in self.crossings(level) if self.rate(t) > 0), None)
 
     # ----------------------------------------------------------------- evaluation
     def __call__(self, t):
